@@ -1,0 +1,5 @@
+"""The benchmark: ``python -m bench`` (see ``bench.cli``)."""
+
+from .errors import BenchError
+
+__all__ = ["BenchError"]

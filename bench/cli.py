@@ -3,6 +3,7 @@
 Bad input (unknown names, an unwritable --out, malformed options) gives one line
 ``error: ...`` naming what is wrong and what is valid, exit code 2, no traceback.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -10,24 +11,26 @@ import importlib
 import sys
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, NoReturn, Sequence
+
+from .errors import ReportError, RunError, SelectionError, UsageError
 
 PROG = "python -m bench"
 #: subcommands whose whole argument list belongs to another module's ``main(argv)``
-DELEGATED_MAIN = {"overhead": "bench.overhead", "work-precision": "bench.work_precision"}
-
-
-class UsageError(Exception):
-    """Bad input from the user: printed as one line, exit code 2."""
+DELEGATED_MAIN = {
+    "overhead": "bench.experiments.overhead",
+    "work-precision": "bench.experiments.work_precision",
+}
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line instead of usage + message
+    def error(self, message: str) -> NoReturn:  # one line instead of usage + message
         raise UsageError(f"{self.prog}: {message} (see --help)")
 
 
 def _number(kind: type, valid: Callable[[Any], bool], expected: str) -> Callable[[str], Any]:
     """An argparse type: ``kind(text)`` that satisfies ``valid``, else 'expected ...'."""
+
     def parse(text: str) -> Any:
         try:
             v = kind(text)
@@ -36,6 +39,7 @@ def _number(kind: type, valid: Callable[[Any], bool], expected: str) -> Callable
         if not valid(v):
             raise argparse.ArgumentTypeError(f"expected {expected}, got {text}")
         return v
+
     return parse
 
 
@@ -50,59 +54,119 @@ _positive_float = _number(float, lambda v: 0 < v < float("inf"), "a positive num
 def build_parser() -> argparse.ArgumentParser:
     from .suites import MODES, SUITES
 
-    p = _Parser(prog=PROG, description="Benchmark of per-step QP solvers for fuzzy-weighted redundant-arm control.")
+    p = _Parser(
+        prog=PROG,
+        description="Benchmark of per-step QP solvers for fuzzy-weighted redundant-arm control.",
+    )
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
 
-    sub.add_parser("list", help="shipped scenarios, solvers (available and not, with why), profiles, suites")
+    sub.add_parser(
+        "list", help="shipped scenarios, solvers (available and not, with why), profiles, suites"
+    )
 
     r = sub.add_parser("run", help="run a suite (or a selection) into a results folder")
-    r.add_argument("--suite", choices=list(SUITES), default=None,
-                   help="default lists of scenarios/solvers/profiles/modes (default: paper)")
-    r.add_argument("--scenario", action="append", metavar="NAME[,NAME]", help="shipped name or scenario file; repeatable")
-    r.add_argument("--solver", action="append", metavar="NAME[,NAME]", help="solver name, or all; repeatable")
-    r.add_argument("--profile", action="append", metavar="NAME[,NAME]", help="tolerance profile, or all; repeatable")
-    r.add_argument("--mode", action="append", choices=list(MODES), help="replay or closed_loop; repeatable (default both)")
-    r.add_argument("--repeats", type=_positive_int, default=None, help="timed passes per replay job (default: the suite's)")
-    r.add_argument("--warmup", type=_warmup, default=None,
-                   help="QPs in the untimed warm-up pass before timing (-1: the whole sequence; default 10)")
-    r.add_argument("--pass-budget", type=_budget, default=None, metavar="S",
-                   help="no new timed replay pass starts after S s of timed passes (at least one; 0: always --repeats; default 1)")
-    r.add_argument("--out", type=Path, default=None, help="results folder (default results/<suite>-<UTC time>)")
-    r.add_argument("--resume", action="store_true", help="finish the jobs of --out that have no ledger row")
-    r.add_argument("--timeout", type=_positive_float, default=120.0, help="seconds per job before its worker is killed (default 120)")
-    r.add_argument("--jobs", type=_positive_int, default=1,
-                   help="workers side by side; > 1 is for accuracy only (rows marked timing=false)")
-    r.add_argument("--seed", type=int, default=None, help="seed for random and numpy.random in each worker (default 0)")
+    r.add_argument(
+        "--suite",
+        choices=list(SUITES),
+        default=None,
+        help="default lists of scenarios/solvers/profiles/modes (default: paper)",
+    )
+    r.add_argument(
+        "--scenario",
+        action="append",
+        metavar="NAME[,NAME]",
+        help="shipped name or scenario file; repeatable",
+    )
+    r.add_argument(
+        "--solver", action="append", metavar="NAME[,NAME]", help="solver name, or all; repeatable"
+    )
+    r.add_argument(
+        "--profile",
+        action="append",
+        metavar="NAME[,NAME]",
+        help="tolerance profile, or all; repeatable",
+    )
+    r.add_argument(
+        "--mode",
+        action="append",
+        choices=list(MODES),
+        help="replay or closed_loop; repeatable (default both)",
+    )
+    r.add_argument(
+        "--repeats",
+        type=_positive_int,
+        default=None,
+        help="timed passes per replay job (default: the suite's)",
+    )
+    r.add_argument(
+        "--warmup",
+        type=_warmup,
+        default=None,
+        help="QPs in the untimed warm-up pass before timing (-1: the whole sequence; default 10)",
+    )
+    r.add_argument(
+        "--pass-budget",
+        type=_budget,
+        default=None,
+        metavar="S",
+        help="no new timed replay pass starts after S s of timed passes (at least one; 0: always "
+        "--repeats; default 1)",
+    )
+    r.add_argument(
+        "--out", type=Path, default=None, help="results folder (default results/<suite>-<UTC time>)"
+    )
+    r.add_argument(
+        "--resume", action="store_true", help="finish the jobs of --out that have no ledger row"
+    )
+    r.add_argument(
+        "--timeout",
+        type=_positive_float,
+        default=120.0,
+        help="seconds per job before its worker is killed (default 120)",
+    )
+    r.add_argument(
+        "--jobs",
+        type=_positive_int,
+        default=1,
+        help="workers side by side; > 1 is for accuracy only (rows marked timing=false)",
+    )
+    r.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="seed for random and numpy.random in each worker (default 0)",
+    )
     r.add_argument("--quiet", action="store_true", help="no progress bar: one log line per job")
 
     rep = sub.add_parser("report", help="write the Markdown report of a results folder")
     rep.add_argument("results_dir", type=Path)
-    rep.add_argument("--out", type=Path, default=None, help="report .md file or folder (default: inside RESULTS_DIR)")
-    rep.add_argument("--work-precision", type=Path, default=None, metavar="CSV",
-                     help="summary.csv of `python -m bench work-precision` to include (default: one in RESULTS_DIR)")
+    rep.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="report .md file or folder (default: inside RESULTS_DIR)",
+    )
+    rep.add_argument(
+        "--work-precision",
+        type=Path,
+        default=None,
+        metavar="CSV",
+        help="summary.csv of `python -m bench work-precision` to include (default: one in "
+        "RESULTS_DIR)",
+    )
 
-    cmp_ = sub.add_parser("compare", help="compare two results folders; nonzero exit on a regression")
+    cmp_ = sub.add_parser(
+        "compare", help="compare two results folders; nonzero exit on a regression"
+    )
     cmp_.add_argument("dir_a", type=Path)
     cmp_.add_argument("dir_b", type=Path)
-    cmp_.add_argument("--out", type=Path, default=None, help="write the comparison here (default: stdout)")
+    cmp_.add_argument(
+        "--out", type=Path, default=None, help="write the comparison here (default: stdout)"
+    )
 
     for name in DELEGATED_MAIN:
         sub.add_parser(name, help=f"see `{PROG} {name} --help`", add_help=False)
     return p
-
-
-def _lazy(module: str, attr: str) -> Callable[..., Any]:
-    """Import ``module.attr`` only when its subcommand runs; a clear error if it is missing."""
-    try:
-        mod = importlib.import_module(module)
-    except ModuleNotFoundError as exc:
-        if exc.name == module:
-            raise UsageError(f"{module} is not present in this checkout, so this command is unavailable") from None
-        raise
-    fn = getattr(mod, attr, None)
-    if fn is None:
-        raise UsageError(f"{module} has no {attr}(); this command is unavailable")
-    return fn
 
 
 # ---------------------------------------------------------------- list
@@ -150,36 +214,48 @@ def _load_scenarios(names: list[str], api: Any) -> tuple[list[str], dict[str, An
             except ValueError as exc:
                 raise UsageError(f"--scenario {value}: {exc}") from None
         else:
-            raise UsageError(f"unknown scenario {value!r}; valid: {', '.join(shipped)} (or a scenario file)")
+            raise UsageError(
+                f"unknown scenario {value!r}; valid: {', '.join(shipped)} (or a scenario file)"
+            )
         key = getattr(sc, "name", value)
-        if key in loaded and loaded[key] is not sc and getattr(loaded[key], "source", None) != getattr(sc, "source", None):
+        if (
+            key in loaded
+            and loaded[key] is not sc
+            and getattr(loaded[key], "source", None) != getattr(sc, "source", None)
+        ):
             raise UsageError(f"two scenarios are named {key!r} ({value}); rename one")
         loaded[key] = sc
         keys.append(key)
     return keys, loaded
 
 
-def cmd_run(args: argparse.Namespace, argv: list[str], api: Any = None, log: Callable[[str], None] | None = None) -> int:
+def cmd_run(
+    args: argparse.Namespace,
+    argv: list[str],
+    api: Any = None,
+    log: Callable[[str], None] | None = None,
+) -> int:
     from . import runner
-    from .suites import SelectionError, _split, get_suite, resolve
-    from .suites import Job
+    from .suites import Job, get_suite, resolve, split_values
 
     if api is None:
         import scenarios as api  # noqa: N813 - the scenarios package is the default API
 
-    selection_given = any(v is not None for v in (args.suite, args.scenario, args.solver, args.profile, args.mode))
+    selection_given = any(
+        v is not None for v in (args.suite, args.scenario, args.solver, args.profile, args.mode)
+    )
     if args.resume and args.out is None:
         raise UsageError("--resume needs --out DIR (the results folder to finish)")
     stored: dict[str, Any] | None = None
     if args.resume:
         try:
             stored = runner.read_meta(args.out).get("plan")
-        except runner.RunError as exc:
+        except RunError as exc:
             raise UsageError(str(exc)) from None
         if not stored:
             raise UsageError(f"--resume: {args.out}/meta.json holds no plan")
 
-    if args.resume and not selection_given:
+    if stored is not None and not selection_given:
         suite = stored["suite"]
         jobs = [Job.from_id(j) for j in stored["jobs"]]
         scen_names = list(dict.fromkeys(j.scenario for j in jobs))
@@ -189,7 +265,7 @@ def cmd_run(args: argparse.Namespace, argv: list[str], api: Any = None, log: Cal
             s = get_suite(suite)
         except SelectionError as exc:
             raise UsageError(str(exc)) from None
-        scen_names = _split(args.scenario) or list(s.scenarios)
+        scen_names = split_values(args.scenario) or list(s.scenarios)
     keys, loaded = _load_scenarios(scen_names, api)
     if not (args.resume and not selection_given):
         try:
@@ -201,7 +277,10 @@ def cmd_run(args: argparse.Namespace, argv: list[str], api: Any = None, log: Cal
 
         missing = sorted({j.solver for j in jobs} - set(solvers.available()))
         if missing:
-            raise UsageError(f"--resume: solver(s) {', '.join(missing)} of the stored plan are not available here")
+            raise UsageError(
+                f"--resume: solver(s) {', '.join(missing)} of the stored plan are not available "
+                "here"
+            )
 
     def pick(name: str, default: Any) -> Any:
         given = getattr(args, name)
@@ -221,10 +300,12 @@ def cmd_run(args: argparse.Namespace, argv: list[str], api: Any = None, log: Cal
         quiet=args.quiet,
     )
     out = args.out or Path("results") / f"{suite}-{datetime.now(timezone.utc):%Y%m%dT%H%M%SZ}"
-    r = runner.Runner(out, suite, jobs, loaded, opts, api, argv=[PROG, *argv], resume=args.resume, log=log)
+    r = runner.Runner(
+        out, suite, jobs, loaded, opts, api, argv=[PROG, *argv], resume=args.resume, log=log
+    )
     try:
         result = r.run()
-    except runner.RunError as exc:
+    except RunError as exc:
         raise UsageError(str(exc)) from None
     print(_summary_line(result), file=sys.stderr)
     for job_id, outcome, msg in result.failed:
@@ -236,18 +317,26 @@ def cmd_run(args: argparse.Namespace, argv: list[str], api: Any = None, log: Cal
 def _summary_line(result: Any) -> str:
     counts = ", ".join(f"{v} {k}" for k, v in sorted(result.outcomes.items())) or "nothing to run"
     skipped = f" ({result.skipped} already done)" if result.skipped else ""
-    return f"{result.planned} jobs{skipped}: {counts} in {result.wall_time:.1f} s -> {result.out_dir}"
+    return (
+        f"{result.planned} jobs{skipped}: {counts} in {result.wall_time:.1f} s -> {result.out_dir}"
+    )
 
 
 # ---------------------------------------------------------------- report / compare
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    from . import report
+
     _check_results_dir(args.results_dir)
-    write_report = _lazy("bench.report", "write_report")
     if args.work_precision is not None and not args.work_precision.is_file():
         raise UsageError(f"--work-precision: no such file {args.work_precision}")
-    written = write_report(args.results_dir, args.out, work_precision=args.work_precision)
+    try:
+        written = report.write_report(
+            args.results_dir, args.out, work_precision=args.work_precision
+        )
+    except ReportError as exc:
+        raise UsageError(str(exc)) from None
     print(str(written or args.out or args.results_dir))
     return 0
 
@@ -255,13 +344,16 @@ def cmd_report(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     _check_results_dir(args.dir_a)
     _check_results_dir(args.dir_b)
-    compare = _lazy("bench.compare", "compare")
+    from .compare import compare
+
     return int(compare(args.dir_a, args.dir_b, args.out))
 
 
 def _check_results_dir(path: Path) -> None:
     if not (path / "jobs.parquet").is_file():
-        raise UsageError(f"{path}: not a results folder (no jobs.parquet); run `{PROG} run --out {path}` first")
+        raise UsageError(
+            f"{path}: not a results folder (no jobs.parquet); run `{PROG} run --out {path}` first"
+        )
 
 
 # ---------------------------------------------------------------- entry point
@@ -271,8 +363,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         if argv and argv[0] in DELEGATED_MAIN:
-            fn = _lazy(DELEGATED_MAIN[argv[0]], "main")
-            rc = fn(argv[1:])
+            rc = importlib.import_module(DELEGATED_MAIN[argv[0]]).main(argv[1:])
             return int(rc or 0)
         args = build_parser().parse_args(argv)
         if args.command == "list":

@@ -6,6 +6,7 @@ longer finish; closed loop: collisions, fallbacks and path error. Writes a short
 report (stdout when no path is given) and returns 1 when a change crosses a threshold of
 ``bench/compare_thresholds.toml`` (a regression), else 0.
 """
+
 from __future__ import annotations
 
 import sys
@@ -18,9 +19,10 @@ import numpy as np
 import pandas as pd
 
 from . import metrics
-from .report_data import Results, read_results
-from .report_doc import Bullets, Heading, Para, Table, to_markdown
-from .report_tables import mm, ratio, sci, us
+from .errors import DataFileError
+from .report.document import Bullets, Heading, Para, Table, to_markdown
+from .report.formats import mm, ratio, sci, us
+from .results import Results, read_results
 
 THRESHOLDS_FILE = Path(__file__).with_name("compare_thresholds.toml")
 KEYS = ["scenario", "solver", "profile", "mode"]
@@ -61,14 +63,18 @@ class Thresholds:
             "path_error_mm": d.get("closed_loop", {}).get("path_error_mm"),
         }
         for k, v in flat.items():
-            if v is not None and isinstance(getattr(cls, k), (int, float)) and not isinstance(v, (int, float)):
-                raise ValueError(f"{path}: {k} = {v!r}; expected a number")
+            if (
+                v is not None
+                and isinstance(getattr(cls, k), (int, float))
+                and not isinstance(v, (int, float))
+            ):
+                raise DataFileError(f"{path}: {k} = {v!r}; expected a number")
         return cls(**{k: v for k, v in flat.items() if v is not None})
 
 
 @dataclass(frozen=True)
 class Regression:
-    job: str          # scenario/solver/profile/mode
+    job: str  # scenario/solver/profile/mode
     what: str
     a: str
     b: str
@@ -80,9 +86,19 @@ def repeat_spread(steps: pd.DataFrame) -> pd.DataFrame:
     relative IQR of those per-repeat medians (0 with one repeat), and the repeat count."""
     per_rep = steps.groupby(KEYS + ["repeat"], observed=True)["solve_time"].median()
     g = per_rep.groupby(level=KEYS, observed=True)
-    out = pd.DataFrame({"rep_median": g.median(), "q25": g.quantile(0.25), "q75": g.quantile(0.75),
-                        "repeats": g.size()})
-    out["rel_iqr"] = ((out["q75"] - out["q25"]) / out["rep_median"]).where(out["rep_median"] > 0, 0.0).fillna(0.0)
+    out = pd.DataFrame(
+        {
+            "rep_median": g.median(),
+            "q25": g.quantile(0.25),
+            "q75": g.quantile(0.75),
+            "repeats": g.size(),
+        }
+    )
+    out["rel_iqr"] = (
+        ((out["q75"] - out["q25"]) / out["rep_median"])
+        .where(out["rep_median"] > 0, 0.0)
+        .fillna(0.0)
+    )
     return out[["rep_median", "rel_iqr", "repeats"]]
 
 
@@ -98,7 +114,10 @@ def run_drift(a: Results, b: Results) -> float:
 def side_spread(rel_iqr: Any, repeats: Any, th: "Thresholds") -> float:
     """One run's contribution to a job's spread: its relative IQR, or ``unknown_spread``
     when it was timed in fewer than ``min_repeats_for_spread`` repeats."""
-    if not np.isfinite(float(repeats if repeats is not None else np.nan)) or repeats < th.min_repeats_for_spread:
+    if (
+        not np.isfinite(float(repeats if repeats is not None else np.nan))
+        or repeats < th.min_repeats_for_spread
+    ):
         return th.unknown_spread
     return float(np.nan_to_num(rel_iqr))
 
@@ -112,8 +131,17 @@ def _replay_rows(a: Results, b: Results, th: Thresholds, regs: list[Regression])
     sa, sb = sa[sa["mode"] == "replay"], sb[sb["mode"] == "replay"]
     m = sa.merge(sb, on=KEYS, suffixes=("_a", "_b"))
     # (the repeat counts come with the summaries: repeats_a / repeats_b)
-    sp = repeat_spread(a.steps).drop(columns="repeats").merge(
-        repeat_spread(b.steps).drop(columns="repeats"), left_index=True, right_index=True, suffixes=("_a", "_b")).reset_index()
+    sp = (
+        repeat_spread(a.steps)
+        .drop(columns="repeats")
+        .merge(
+            repeat_spread(b.steps).drop(columns="repeats"),
+            left_index=True,
+            right_index=True,
+            suffixes=("_a", "_b"),
+        )
+        .reset_index()
+    )
     m = m.merge(sp, on=KEYS, how="left")
     fails = new_failures(a.steps, b.steps)
     drift = run_drift(a, b) if th.normalise_drift else 1.0
@@ -123,30 +151,69 @@ def _replay_rows(a: Results, b: Results, th: Thresholds, regs: list[Regression])
         verdict: list[str] = []
         ta, tb = float(r["p50_time_a"]), float(r["p50_time_b"])
         rt = tb / ta if ta > 0 else np.inf if tb > 0 else 1.0
-        spread = (side_spread(r.get("rel_iqr_a"), r.get("repeats_a"), th)
-                  + side_spread(r.get("rel_iqr_b"), r.get("repeats_b"), th))
+        spread = side_spread(r.get("rel_iqr_a"), r.get("repeats_a"), th) + side_spread(
+            r.get("rel_iqr_b"), r.get("repeats_b"), th
+        )
         limit = th.time_ratio * (1.0 + spread)
         if rt / drift > limit and (tb - ta) * 1e6 >= th.time_min_delta_us:
-            regs.append(Regression(job, "median time", f"{us(ta)} us", f"{us(tb)} us",
-                                   f"ratio {rt:.2f} / run drift {drift:.2f} > {th.time_ratio:g} x (1 + spread {spread:.2f}) = {limit:.2f}"))
+            regs.append(
+                Regression(
+                    job,
+                    "median time",
+                    f"{us(ta)} us",
+                    f"{us(tb)} us",
+                    f"ratio {rt:.2f} / run drift {drift:.2f} > {th.time_ratio:g} x (1 + spread "
+                    f"{spread:.2f}) = {limit:.2f}",
+                )
+            )
             verdict.append("slower")
         tol = b.tolerance(str(r["profile"]))
-        for col, name in (("max_err_u", "max error"), ("max_eq_residual", "max eq residual"),
-                          ("max_bound_violation", "max bound violation")):
+        for col, name in (
+            ("max_err_u", "max error"),
+            ("max_eq_residual", "max eq residual"),
+            ("max_bound_violation", "max bound violation"),
+        ):
             va, vb = float(r[f"{col}_a"]), float(r[f"{col}_b"])
-            if np.isfinite(vb) and vb > tol and (not np.isfinite(va) or vb > th.accuracy_growth * va):
-                regs.append(Regression(job, name, sci(va), sci(vb), f"> {th.accuracy_growth:g} x A and > tolerance {tol:.0e}"))
+            if (
+                np.isfinite(vb)
+                and vb > tol
+                and (not np.isfinite(va) or vb > th.accuracy_growth * va)
+            ):
+                regs.append(
+                    Regression(
+                        job,
+                        name,
+                        sci(va),
+                        sci(vb),
+                        f"> {th.accuracy_growth:g} x A and > tolerance {tol:.0e}",
+                    )
+                )
                 verdict.append(name.replace("max ", "") + " up")
         nf = fails.get(job, (0, ""))
         if nf[0] > th.new_failed_steps:
-            regs.append(Regression(job, "new failed steps", "0", f"{nf[0]} ({nf[1]})", f"> {th.new_failed_steps}"))
+            regs.append(
+                Regression(
+                    job, "new failed steps", "0", f"{nf[0]} ({nf[1]})", f"> {th.new_failed_steps}"
+                )
+            )
             verdict.append("new failures")
-        rows.append([str(r["scenario"]), str(r["solver"]), str(r["profile"]), us(ta), us(tb), ratio(rt), ratio(spread),
-                     f"{r['success_rate_a'] * 100:.1f}% -> {r['success_rate_b'] * 100:.1f}%",
-                     f"{sci(r['max_err_u_a'])} -> {sci(r['max_err_u_b'])}",
-                     f"{sci(max(r['max_eq_residual_a'], r['max_bound_violation_a']))} -> "
-                     f"{sci(max(r['max_eq_residual_b'], r['max_bound_violation_b']))}",
-                     str(nf[0]), ", ".join(verdict) or "ok"])
+        rows.append(
+            [
+                str(r["scenario"]),
+                str(r["solver"]),
+                str(r["profile"]),
+                us(ta),
+                us(tb),
+                ratio(rt),
+                ratio(spread),
+                f"{r['success_rate_a'] * 100:.1f}% -> {r['success_rate_b'] * 100:.1f}%",
+                f"{sci(r['max_err_u_a'])} -> {sci(r['max_err_u_b'])}",
+                f"{sci(max(r['max_eq_residual_a'], r['max_bound_violation_a']))} -> "
+                f"{sci(max(r['max_eq_residual_b'], r['max_bound_violation_b']))}",
+                str(nf[0]),
+                ", ".join(verdict) or "ok",
+            ]
+        )
     return rows
 
 
@@ -158,44 +225,85 @@ def new_failures(steps_a: pd.DataFrame, steps_b: pd.DataFrame) -> dict[str, tupl
     bad = m[m["passed_a"] & ~m["passed_b"]]
     if bad.empty:
         return {}
-    status = steps_b.groupby(KEYS + ["step"], observed=True)["status"].agg(lambda s: s.value_counts().index[0]).reset_index()
+    status = (
+        steps_b.groupby(KEYS + ["step"], observed=True)["status"]
+        .agg(lambda s: s.value_counts().index[0])
+        .reset_index()
+    )
     bad = bad.merge(status, on=KEYS + ["step"], how="left")
     out = {}
     for key, d in bad.groupby(KEYS, observed=True):
         counts = d["status"].value_counts()
-        out["/".join(key)] = (len(d), ", ".join(f"{s}: {n}" for s, n in sorted(counts.items())))
+        out["/".join(map(str, key))] = (
+            len(d),
+            ", ".join(f"{s}: {n}" for s, n in sorted(counts.items())),
+        )
     return out
 
 
-def _closed_loop_rows(a: Results, b: Results, th: Thresholds, regs: list[Regression]) -> list[list[str]]:
+def _closed_loop_rows(
+    a: Results, b: Results, th: Thresholds, regs: list[Regression]
+) -> list[list[str]]:
     ra, rb = a.runs[a.runs["mode"] == "closed_loop"], b.runs[b.runs["mode"] == "closed_loop"]
     m = ra.merge(rb, on=KEYS, suffixes=("_a", "_b"))
-    fails = new_failures(a.steps[a.steps["mode"] == "closed_loop"], b.steps[b.steps["mode"] == "closed_loop"])
+    fails = new_failures(
+        a.steps[a.steps["mode"] == "closed_loop"], b.steps[b.steps["mode"] == "closed_loop"]
+    )
     rows = []
     for _, r in m.sort_values(["scenario", "profile", "solver"]).iterrows():
         job = _job_id(r)
         verdict = []
         for col, lim in (("collisions", th.collisions), ("fallbacks", th.fallbacks)):
             if int(r[f"{col}_b"]) - int(r[f"{col}_a"]) > lim:
-                regs.append(Regression(job, col, str(int(r[f"{col}_a"])), str(int(r[f"{col}_b"])), f"increase > {lim}"))
+                regs.append(
+                    Regression(
+                        job,
+                        col,
+                        str(int(r[f"{col}_a"])),
+                        str(int(r[f"{col}_b"])),
+                        f"increase > {lim}",
+                    )
+                )
                 verdict.append(f"{col} up")
         ea, eb = float(r["max_path_error_a"]), float(r["max_path_error_b"])
         if eb * 1e3 > th.path_error_mm and eb > th.path_error_growth * ea:
-            regs.append(Regression(job, "max path error", f"{mm(ea)} mm", f"{mm(eb)} mm",
-                                   f"> {th.path_error_growth:g} x A and > {th.path_error_mm:g} mm"))
+            regs.append(
+                Regression(
+                    job,
+                    "max path error",
+                    f"{mm(ea)} mm",
+                    f"{mm(eb)} mm",
+                    f"> {th.path_error_growth:g} x A and > {th.path_error_mm:g} mm",
+                )
+            )
             verdict.append("path error up")
         nf = fails.get(job, (0, ""))
         if nf[0] > th.new_failed_steps:
-            regs.append(Regression(job, "new failed steps", "0", f"{nf[0]} ({nf[1]})", f"> {th.new_failed_steps}"))
+            regs.append(
+                Regression(
+                    job, "new failed steps", "0", f"{nf[0]} ({nf[1]})", f"> {th.new_failed_steps}"
+                )
+            )
             verdict.append("new failures")
-        rows.append([str(r["scenario"]), str(r["solver"]), str(r["profile"]),
-                     f"{int(r['collisions_a'])} -> {int(r['collisions_b'])}", f"{int(r['fallbacks_a'])} -> {int(r['fallbacks_b'])}",
-                     f"{mm(ea)} -> {mm(eb)}", f"{mm(r['min_clearance_a'])} -> {mm(r['min_clearance_b'])}", str(nf[0]),
-                     ", ".join(verdict) or "ok"])
+        rows.append(
+            [
+                str(r["scenario"]),
+                str(r["solver"]),
+                str(r["profile"]),
+                f"{int(r['collisions_a'])} -> {int(r['collisions_b'])}",
+                f"{int(r['fallbacks_a'])} -> {int(r['fallbacks_b'])}",
+                f"{mm(ea)} -> {mm(eb)}",
+                f"{mm(r['min_clearance_a'])} -> {mm(r['min_clearance_b'])}",
+                str(nf[0]),
+                ", ".join(verdict) or "ok",
+            ]
+        )
     return rows
 
 
-def _job_rows(a: Results, b: Results, th: Thresholds, regs: list[Regression]) -> tuple[list[str], list[str]]:
+def _job_rows(
+    a: Results, b: Results, th: Thresholds, regs: list[Regression]
+) -> tuple[list[str], list[str]]:
     ja, jb = a.jobs.set_index("job_id"), b.jobs.set_index("job_id")
     for job in sorted(set(ja.index) & set(jb.index)):
         oa, ob = ja.loc[job, "outcome"], jb.loc[job, "outcome"]
@@ -205,15 +313,24 @@ def _job_rows(a: Results, b: Results, th: Thresholds, regs: list[Regression]) ->
     only_a = sorted(set(ja.index) - set(jb.index))
     only_b = sorted(set(jb.index) - set(ja.index))
     if th.job_missing:
-        regs.extend(Regression(j, "job missing in B", str(ja.loc[j, "outcome"]), "not run", "every job of A") for j in only_a)
+        regs.extend(
+            Regression(
+                j, "job missing in B", str(ja.loc[j, "outcome"]), "not run", "every job of A"
+            )
+            for j in only_a
+        )
     return only_a, only_b
 
 
 def _run_line(name: str, r: Results) -> str:
     m = r.meta
     dirty = " (dirty)" if m.get("git_dirty") else ""
-    return (f"{name}: `{r.path}`: suite {m.get('plan', {}).get('suite')}, commit `{str(m.get('git_commit'))[:12]}`{dirty}, "
-            f"{m.get('repeats')} repeats, started {m.get('started')}, {m.get('cpu_model')} x{m.get('cpu_count')}")
+    return (
+        f"{name}: `{r.path}`: suite {m.get('plan', {}).get('suite')}, commit "
+        f"`{str(m.get('git_commit'))[:12]}`{dirty}, "
+        f"{m.get('repeats')} repeats, started {m.get('started')}, {m.get('cpu_model')} "
+        f"x{m.get('cpu_count')}"
+    )
 
 
 def build(a: Results, b: Results, th: Thresholds) -> tuple[str, list[Regression]]:
@@ -225,43 +342,134 @@ def build(a: Results, b: Results, th: Thresholds) -> tuple[str, list[Regression]
     blocks: list[Any] = [
         Heading(1, "Comparison of two benchmark runs"),
         Bullets([_run_line("A", a), _run_line("B", b)]),
-        Para(f"Thresholds (`bench/compare_thresholds.toml`): time ratio B/A"
-             + (f", divided by the run-wide drift {run_drift(a, b):.2f} (median ratio over replay jobs)," if th.normalise_drift else "")
-             + f" > {th.time_ratio:g} x (1 + spread) and at least "
-             f"{th.time_min_delta_us:g} us slower, spread = relative IQR of per-repeat medians of A + of B "
-             f"({th.unknown_spread:g} for a side with fewer than {th.min_repeats_for_spread} repeats); error or "
-             f"violation > {th.accuracy_growth:g} x A and above the profile's tolerance; more than {th.new_failed_steps} newly "
-             f"failing steps; a job no longer done; closed loop: collisions or fallbacks up by more than "
-             f"{th.collisions} / {th.fallbacks}, max path error > {th.path_error_growth:g} x A and > {th.path_error_mm:g} mm."),
+        Para(
+            "Thresholds (`bench/compare_thresholds.toml`): time ratio B/A"
+            + (
+                f", divided by the run-wide drift {run_drift(a, b):.2f} (median ratio over replay "
+                "jobs),"
+                if th.normalise_drift
+                else ""
+            )
+            + f" > {th.time_ratio:g} x (1 + spread) and at least "
+            f"{th.time_min_delta_us:g} us slower, spread = relative IQR of per-repeat medians of A "
+            "+ of B "
+            f"({th.unknown_spread:g} for a side with fewer than {th.min_repeats_for_spread} "
+            "repeats); error or "
+            f"violation > {th.accuracy_growth:g} x A and above the profile's tolerance; more than "
+            f"{th.new_failed_steps} newly "
+            "failing steps; a job no longer done; closed loop: collisions or fallbacks up by more "
+            "than "
+            f"{th.collisions} / {th.fallbacks}, max path error > {th.path_error_growth:g} x A and "
+            f"> {th.path_error_mm:g} mm."
+        ),
     ]
-    if a.meta.get("cpu_model") != b.meta.get("cpu_model") or a.meta.get("cpu_count") != b.meta.get("cpu_count"):
-        blocks.append(Para("**Note:** the runs were made on different machines; time ratios compare machines as well as code."))
+    if a.meta.get("cpu_model") != b.meta.get("cpu_model") or a.meta.get("cpu_count") != b.meta.get(
+        "cpu_count"
+    ):
+        blocks.append(
+            Para(
+                "**Note:** the runs were made on different machines; time ratios compare machines "
+                "as well as code."
+            )
+        )
     verdict = f"**{len(regs)} regression(s)**" if regs else "**No regression.**"
     blocks.append(Para(verdict))
     if regs:
-        blocks.append(Table(f"Regressions: {len(regs)}", ["job", "what", "A", "B", "threshold"],
-                            [[r.job, r.what, r.a, r.b, r.limit] for r in sorted(regs, key=lambda r: (r.job, r.what))],
-                            ["l"] * 5))
+        blocks.append(
+            Table(
+                f"Regressions: {len(regs)}",
+                ["job", "what", "A", "B", "threshold"],
+                [
+                    [r.job, r.what, r.a, r.b, r.limit]
+                    for r in sorted(regs, key=lambda r: (r.job, r.what))
+                ],
+                ["l"] * 5,
+            )
+        )
     if replay:
-        blocks.append(Table(f"Replay, B vs A: {len(replay)} jobs in both runs",
-                            ["scenario", "solver", "profile", "p50 A (us)", "p50 B (us)", "ratio B/A", "spread",
-                             "success", "max error", "max violation", "new failed steps", "verdict"],
-                            replay, ["l", "l", "l", "r", "r", "r", "r", "r", "r", "r", "r", "l"]))
+        blocks.append(
+            Table(
+                f"Replay, B vs A: {len(replay)} jobs in both runs",
+                [
+                    "scenario",
+                    "solver",
+                    "profile",
+                    "p50 A (us)",
+                    "p50 B (us)",
+                    "ratio B/A",
+                    "spread",
+                    "success",
+                    "max error",
+                    "max violation",
+                    "new failed steps",
+                    "verdict",
+                ],
+                replay,
+                ["l", "l", "l", "r", "r", "r", "r", "r", "r", "r", "r", "l"],
+            )
+        )
     if closed:
-        blocks.append(Table(f"Closed loop, B vs A: {len(closed)} jobs in both runs",
-                            ["scenario", "solver", "profile", "collisions", "fallbacks", "max path error (mm)",
-                             "min clearance (mm)", "new failed steps", "verdict"],
-                            closed, ["l", "l", "l", "r", "r", "r", "r", "r", "l"]))
+        blocks.append(
+            Table(
+                f"Closed loop, B vs A: {len(closed)} jobs in both runs",
+                [
+                    "scenario",
+                    "solver",
+                    "profile",
+                    "collisions",
+                    "fallbacks",
+                    "max path error (mm)",
+                    "min clearance (mm)",
+                    "new failed steps",
+                    "verdict",
+                ],
+                closed,
+                ["l", "l", "l", "r", "r", "r", "r", "r", "l"],
+            )
+        )
     if only_a or only_b:
-        blocks.append(Table("Jobs in one run only", ["job", "in"], [[j, "A only"] for j in only_a] + [[j, "B only"] for j in only_b],
-                            ["l", "l"]))
+        blocks.append(
+            Table(
+                "Jobs in one run only",
+                ["job", "in"],
+                [[j, "A only"] for j in only_a] + [[j, "B only"] for j in only_b],
+                ["l", "l"],
+            )
+        )
     return to_markdown(blocks), regs
 
 
-def compare(dir_a: Path | str, dir_b: Path | str, out: Path | str | None = None,
-            thresholds: Path | str | Thresholds = THRESHOLDS_FILE) -> int:
-    """Compare results folders A and B; write the Markdown to ``out`` (stdout if None).
-    Returns 1 when a regression beyond the thresholds is found, else 0."""
+def compare(
+    dir_a: Path | str,
+    dir_b: Path | str,
+    out: Path | str | None = None,
+    thresholds: Path | str | Thresholds = THRESHOLDS_FILE,
+) -> int:
+    """Compare results folder B against A and write the comparison as Markdown.
+
+    Parameters
+    ----------
+    dir_a, dir_b : Path or str
+        Results folders written by ``python -m bench run``: A the baseline, B the run
+        judged against it.
+    out : Path or str, optional
+        File to write the Markdown to (its folder is created); default: stdout.
+    thresholds : Path, str or Thresholds
+        The regression thresholds, or a TOML file of them (default
+        ``bench/compare_thresholds.toml``). Times there are in us, path errors in mm.
+
+    Returns
+    -------
+    int
+        1 when a change crosses a threshold (a regression), else 0.
+
+    Raises
+    ------
+    ReportError
+        When either folder is not a results folder.
+    DataFileError
+        When the thresholds file holds a value that is not a number where one is expected.
+    """
     th = thresholds if isinstance(thresholds, Thresholds) else Thresholds.load(thresholds)
     text, regs = build(read_results(dir_a), read_results(dir_b), th)
     if out is None:
@@ -270,7 +478,3 @@ def compare(dir_a: Path | str, dir_b: Path | str, out: Path | str | None = None,
         Path(out).parent.mkdir(parents=True, exist_ok=True)
         Path(out).write_text(text)
     return 1 if regs else 0
-
-
-#: the name the brief's CLI hook uses
-main = compare

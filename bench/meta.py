@@ -1,4 +1,5 @@
 """meta.json: what ran, where, with what, and how it was timed (docs/RESULTS.md)."""
+
 from __future__ import annotations
 
 import hashlib
@@ -45,13 +46,25 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
-def blas_info() -> list[dict[str, Any]] | str:
-    try:
-        from threadpoolctl import threadpool_info
-    except ImportError:
-        return "threadpoolctl not installed"
-    return [{k: v for k, v in d.items() if k in ("internal_api", "prefix", "version", "num_threads", "threading_layer", "architecture")}
-            for d in threadpool_info()]
+def blas_info() -> list[dict[str, Any]]:
+    from threadpoolctl import threadpool_info
+
+    return [
+        {
+            k: v
+            for k, v in d.items()
+            if k
+            in (
+                "internal_api",
+                "prefix",
+                "version",
+                "num_threads",
+                "threading_layer",
+                "architecture",
+            )
+        }
+        for d in threadpool_info()
+    ]
 
 
 def package_versions(names: Iterable[str]) -> dict[str, str]:
@@ -89,13 +102,21 @@ def scenario_descriptions(scenarios: dict[str, Any]) -> dict[str, Any]:
     out = {}
     for name, sc in scenarios.items():
         src = getattr(sc, "source", None)
-        out[name] = {"source": None if src is None else str(src), "sha256": sha256(src),
-                     "steps": getattr(sc, "steps", None)}
+        out[name] = {
+            "source": None if src is None else str(src),
+            "sha256": sha256(src),
+            "steps": getattr(sc, "steps", None),
+        }
     return out
 
 
-def collect(argv: list[str], plan: dict[str, Any], solver_names: list[str], scenarios: dict[str, Any],
-            timing_notes: list[str]) -> dict[str, Any]:
+def collect(
+    argv: list[str],
+    plan: dict[str, Any],
+    solver_names: list[str],
+    scenarios: dict[str, Any],
+    timing_notes: list[str],
+) -> dict[str, Any]:
     """The meta.json written at the start of a run (``finished`` is filled in at the end)."""
     pkgs = {p for n in solver_names for p in solvers.solver_class(n).packages}
     pkgs |= {"numpy", "scipy", "pandas", "pyarrow"}
@@ -103,7 +124,11 @@ def collect(argv: list[str], plan: dict[str, Any], solver_names: list[str], scen
         "command": list(argv),
         "started": utc_now(),
         "finished": None,
-        "seeds": {"global": plan["seed"], "note": "the suites draw nothing at random; random, numpy.random are seeded with this in each worker before each job"},
+        "seeds": {
+            "global": plan["seed"],
+            "note": "the suites draw nothing at random; random, numpy.random are seeded with this "
+            "in each worker before each job",
+        },
         **git_state(),
         "python": sys.version.split()[0],
         "platform": platform.platform(),

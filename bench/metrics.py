@@ -10,6 +10,7 @@ the best solver (qpbenchmark style), and the worst violations. The reports use t
 
 Units: times in seconds, ``u`` dimensionless (see ``solvers.problem``).
 """
+
 from __future__ import annotations
 
 import json
@@ -35,7 +36,9 @@ FAILURE_PENALTY_S = 1.0
 #: Per-step work a front end does around the backend's solve, from ``info_times`` (s):
 #: CVXPY's parameter application / canonicalisation and result unpacking, qpsolvers'
 #: conversion and backend set-up. Added to ``solve_time`` it is what one step costs.
-FRONT_END_KEYS = ("compile_time", "unpack_time", "build_time")
+#: (``compile_time`` is CVXPY's per-step key in results stored before it was renamed
+#: ``frontend_compile_time``; a network's one-off numba time is ``jit_compile_time``, not here.)
+FRONT_END_KEYS = ("frontend_compile_time", "compile_time", "unpack_time", "build_time")
 
 #: Columns that identify one run (one job) in the steps table.
 RUN_KEYS = ["scenario", "solver", "profile", "mode"]
@@ -45,11 +48,11 @@ RUN_KEYS = ["scenario", "solver", "profile", "mode"]
 class StepErrors:
     """Errors of one candidate ``u``; NaN where undefined (no ``u``, or no reference)."""
 
-    err_u: float            # max |u - u_ref|
-    obj_gap: float          # |f(u) - f(u_ref)| / max(1, |f(u_ref)|)
-    eq_residual: float      # max |A u - b|
+    err_u: float  # max |u - u_ref|
+    obj_gap: float  # |f(u) - f(u_ref)| / max(1, |f(u_ref)|)
+    eq_residual: float  # max |A u - b|
     bound_violation: float  # max violation of lb <= u <= ub
-    stationarity: float     # solvers.kkt stationarity residual (cost-gradient units)
+    stationarity: float  # solvers.kkt stationarity residual (cost-gradient units)
 
 
 _NAN_ERRORS = StepErrors(math.nan, math.nan, math.nan, math.nan, math.nan)
@@ -92,7 +95,10 @@ def shifted_geometric_mean(times: Iterable[float], shift: float = SHIFT_S) -> fl
     if t.size == 0:
         return math.nan
     if np.any(t < 0) or not np.all(np.isfinite(t)):
-        raise ValueError(f"shifted_geometric_mean: times must be finite and >= 0, got {t[~(np.isfinite(t) & (t >= 0))][:3]}")
+        raise ValueError(
+            "shifted_geometric_mean: times must be finite and >= 0, got "
+            f"{t[~(np.isfinite(t) & (t >= 0))][:3]}"
+        )
     return float(np.exp(np.mean(np.log(t + shift))) - shift)
 
 
@@ -148,22 +154,28 @@ def summarise_steps(
     ps["penalised"] = np.where(ps["passed"], ps["solve_time"], failure_penalty)
     g = steps.groupby(RUN_KEYS, sort=True, observed=True)
     solved = steps["status"].isin(["optimal", "inaccurate"])
-    out = pd.DataFrame({
-        "steps": g["step"].nunique(),
-        "repeats": g["repeat"].nunique(),
-        "success_rate": g["passed"].mean(),
-        "solved_rate": solved.groupby([steps[k] for k in RUN_KEYS], sort=True, observed=True).mean(),
-        "max_err_u": g["err_u"].max(),
-        "median_err_u": g["err_u"].median(),
-        "max_obj_gap": g["obj_gap"].max(),
-        "max_eq_residual": g["eq_residual"].max(),
-        "max_bound_violation": g["bound_violation"].max(),
-        "max_stationarity": g["stationarity"].max(),
-        "fallbacks": g["fallback"].sum() if "fallback" in steps else 0,
-    })
+    out = pd.DataFrame(
+        {
+            "steps": g["step"].nunique(),
+            "repeats": g["repeat"].nunique(),
+            "success_rate": g["passed"].mean(),
+            "solved_rate": solved.groupby(
+                [steps[k] for k in RUN_KEYS], sort=True, observed=True
+            ).mean(),
+            "max_err_u": g["err_u"].max(),
+            "median_err_u": g["err_u"].median(),
+            "max_obj_gap": g["obj_gap"].max(),
+            "max_eq_residual": g["eq_residual"].max(),
+            "max_bound_violation": g["bound_violation"].max(),
+            "max_stationarity": g["stationarity"].max(),
+            "fallbacks": g["fallback"].sum() if "fallback" in steps else 0,
+        }
+    )
     if "info_times" in steps:
         fe = steps["info_times"].map(front_end_time)
-        out["p50_front_end_time"] = fe.groupby([steps[k] for k in RUN_KEYS], sort=True, observed=True).median()
+        out["p50_front_end_time"] = fe.groupby(
+            [steps[k] for k in RUN_KEYS], sort=True, observed=True
+        ).median()
     else:
         out["p50_front_end_time"] = 0.0
     pg = ps.groupby(RUN_KEYS, sort=True, observed=True)

@@ -17,6 +17,7 @@ just before a kill is replaced, never duplicated, because its name is the job's)
 Timing jobs run one at a time; ``parallel > 1`` runs jobs side by side and marks their
 ledger rows ``timing = false`` (accuracy only).
 """
+
 from __future__ import annotations
 
 import gc
@@ -27,7 +28,7 @@ import signal
 import sys
 import time
 import traceback
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
@@ -37,21 +38,27 @@ import solvers
 from solvers import Solution, Status, StepQP
 
 from . import meta, storage, worker
+from .errors import RunError
+from .rows import job_row, problem_rows, run_row, trajectory_frame
 from .suites import Job
 
 TIMING_NOTES = [
-    "solve and set-up times are the adapters' own (Solution.solve_time / setup_time), measured around the library's calls only",
-    "one untimed warm-up pass over the first warmup_steps QPs of the reference sequence (-1: all of it) before the timed passes, then solver.reset()",
-    "replay: up to `repeats` timed passes over the same sequence with one solver object made once per job, solver.reset() before each pass; no new pass starts once the timed passes have taken pass_budget s in all (at least one pass; jobs.parquet `repeats` says how many ran); reports take per-step medians over passes",
+    "solve and set-up times are the adapters' own (Solution.solve_time / setup_time), measured "
+    "around the library's calls only",
+    "one untimed warm-up pass over the first warmup_steps QPs of the reference sequence (-1: all "
+    "of it) before the timed passes, then solver.reset()",
+    "replay: up to `repeats` timed passes over the same sequence with one solver object made once "
+    "per job, solver.reset() before each pass; no new pass starts once the timed passes have taken "
+    "pass_budget s in all (at least one pass; jobs.parquet `repeats` says how many ran); reports "
+    "take per-step medians over passes",
     "closed loop: one timed simulation per job (the solver is never reset during it)",
-    "gc.collect() before and gc.disable() during every timed pass; the parent calls gc.freeze() before forking, so a worker's collections scan only the job's own objects",
-    "timing jobs run one at a time in a forked worker process (one per solver, reused for its jobs, fresh after a crash or time-out); jobs run side by side (--jobs > 1) are marked timing=false",
+    "gc.collect() before and gc.disable() during every timed pass; the parent calls gc.freeze() "
+    "before forking, so a worker's collections scan only the job's own objects",
+    "timing jobs run one at a time in a forked worker process (one per solver, reused for its "
+    "jobs, fresh after a crash or time-out); jobs run side by side (--jobs > 1) are marked "
+    "timing=false",
     "BLAS/OpenMP pools limited to one thread in the workers (threadpoolctl) when available",
 ]
-
-
-class RunError(Exception):
-    """A run that cannot start (bad output folder, plan mismatch on resume)."""
 
 
 @dataclass
@@ -59,7 +66,7 @@ class RunOptions:
     repeats: int = 5
     warmup_steps: int = 10
     pass_budget: float = 1.0
-    timeout: float = 120.0        # s per job, warm-up included
+    timeout: float = 120.0  # s per job, warm-up included
     parallel: int = 1
     seed: int = 0
     quiet: bool = False
@@ -70,7 +77,7 @@ class RunOptions:
 class RunResult:
     out_dir: Path
     planned: int
-    skipped: int                   # already in the ledger (resume)
+    skipped: int  # already in the ledger (resume)
     outcomes: dict[str, int] = field(default_factory=dict)
     failed: list[tuple[str, str, str]] = field(default_factory=list)  # (job_id, outcome, message)
     wall_time: float = 0.0
@@ -85,9 +92,14 @@ def prepare_out_dir(out: Path, resume: bool) -> None:
     out = Path(out)
     if resume:
         if not (out / "meta.json").is_file():
-            raise RunError(f"--resume: {out} has no meta.json (not a results folder of `bench run`)")
+            raise RunError(
+                f"--resume: {out} has no meta.json (not a results folder of `bench run`)"
+            )
     elif out.exists() and any(out.iterdir()):
-        raise RunError(f"--out {out} exists and is not empty; pass --resume to finish it, or choose another folder")
+        raise RunError(
+            f"--out {out} exists and is not empty; pass --resume to finish it, or choose another "
+            "folder"
+        )
     try:
         out.mkdir(parents=True, exist_ok=True)
         probe = out / ".write-probe"
@@ -107,34 +119,40 @@ def read_meta(out: Path) -> dict[str, Any]:
 
 
 def plan_dict(suite: str, jobs: list[Job], opts: RunOptions) -> dict[str, Any]:
-    return {"suite": suite, "jobs": [j.job_id for j in jobs], "repeats": opts.repeats,
-            "warmup_steps": opts.warmup_steps, "pass_budget": opts.pass_budget, "seed": opts.seed,
-            "timeout": opts.timeout,
-            "parallel": opts.parallel}
+    return {
+        "suite": suite,
+        "jobs": [j.job_id for j in jobs],
+        "repeats": opts.repeats,
+        "warmup_steps": opts.warmup_steps,
+        "pass_budget": opts.pass_budget,
+        "seed": opts.seed,
+        "timeout": opts.timeout,
+        "parallel": opts.parallel,
+    }
 
 
 # ---------------------------------------------------------------- replay sequences
 
-SOURCE_PROFILE = worker.REFERENCE_PROFILE
-
-
-def source_key(scenario: str) -> str:
-    return f"{scenario}/{worker.REFERENCE}/{SOURCE_PROFILE}/replay-source"
-
 
 def load_source(out: Path, scenario: str) -> worker.QPSequence | None:
     """The stored replay sequence of ``scenario`` (so a resumed run replays the same QPs)."""
-    if not storage.has_part(out, storage.PROBLEMS, source_key(scenario)):
+    if not storage.has_part(out, storage.PROBLEMS, storage.source_key(scenario)):
         return None
-    import pyarrow.parquet as pq
-
-    path = out / f"{storage.PROBLEMS}.parquet" / storage.part_name(source_key(scenario))
-    df = pq.read_table(path).to_pandas().sort_values("step")
+    df = storage.read_part(out, storage.PROBLEMS, storage.source_key(scenario)).sort_values("step")
     qps, refs = [], []
+    r: Any  # one row of the problems table
     for r in df.itertuples(index=False):
         n, m = int(r.n), int(r.m)
-        qps.append(StepQP(G=r.G, uhat=r.uhat, A=np.asarray(r.A, dtype=float).reshape(m, n),
-                          b=r.b, lb=r.lb, ub=r.ub))
+        qps.append(
+            StepQP(
+                G=r.G,
+                uhat=r.uhat,
+                A=np.asarray(r.A, dtype=float).reshape(m, n),
+                b=r.b,
+                lb=r.lb,
+                ub=r.ub,
+            )
+        )
         u = np.asarray(r.u_ref, dtype=float) if len(r.u_ref) else None
         refs.append(Solution(Status(r.ref_status), u=u))
     return worker.QPSequence(qps, refs)
@@ -142,15 +160,15 @@ def load_source(out: Path, scenario: str) -> worker.QPSequence | None:
 
 def make_source(out: Path, api: Any, name: str, scenario: Any) -> worker.QPSequence:
     """Drive the closed loop once with the reference solver; store its QPs and trajectory."""
-    ref = solvers.make(worker.REFERENCE, SOURCE_PROFILE)
+    ref = solvers.make(storage.REFERENCE, storage.REFERENCE_PROFILE)
     traj = api.simulate(scenario, ref)
     seq = worker.QPSequence(list(traj.qps), list(traj.solutions))
-    key = source_key(name)
-    args = (name, worker.REFERENCE, SOURCE_PROFILE, "replay")
-    storage.write_part(out, storage.TRAJECTORIES, key, worker.trajectory_frame(traj, *args))
-    storage.write_part(out, storage.RUNS, key, worker.run_row(traj.summary(), *args))
+    key = storage.source_key(name)
+    args = (name, storage.REFERENCE, storage.REFERENCE_PROFILE, "replay")
+    storage.write_part(out, storage.TRAJECTORIES, key, trajectory_frame(traj, *args))
+    storage.write_part(out, storage.RUNS, key, run_row(traj.summary(), *args))
     # problems last: its presence marks the source complete (load_source checks it)
-    storage.write_part(out, storage.PROBLEMS, key, worker.problem_rows(name, worker.REFERENCE, SOURCE_PROFILE, "replay", seq))
+    storage.write_part(out, storage.PROBLEMS, key, problem_rows(*args, seq))
     return seq
 
 
@@ -169,11 +187,17 @@ def _die_with_parent() -> None:
         return
 
 
-def _serve(conn: mpc.Connection, parent_pid: int, api: Any, scenarios: dict[str, Any],
-           sequences: dict[str, worker.QPSequence], settings: worker.JobSettings) -> None:
+def _serve(
+    conn: mpc.Connection,
+    parent_pid: int,
+    api: Any,
+    scenarios: dict[str, Any],
+    sequences: dict[str, worker.QPSequence],
+    settings: worker.JobSettings,
+) -> None:
     """Worker loop: receive a Job, run it, send ("ok", JobResult) or ("error", text); a
     ``None`` or a closed pipe ends it. Scenarios and sequences come by fork inheritance."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent decides what Ctrl-C does
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what Ctrl-C does
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _die_with_parent()
     if os.getppid() != parent_pid:  # the parent died before prctl took effect
@@ -193,14 +217,20 @@ def _serve(conn: mpc.Connection, parent_pid: int, api: Any, scenarios: dict[str,
         if job is None:
             break
         try:
-            payload: tuple[str, Any] = ("ok", worker.run_job(job, api, scenarios[job.scenario],
-                                                             sequences[job.scenario], settings))
+            payload: tuple[str, Any] = (
+                "ok",
+                worker.run_job(
+                    job, api, scenarios[job.scenario], sequences[job.scenario], settings
+                ),
+            )
         except BaseException:  # noqa: BLE001 - everything goes back to the parent as text
             payload = ("error", traceback.format_exc(limit=20))
         try:
             conn.send(payload)
         except Exception as exc:  # e.g. an unpicklable result
-            conn.send(("error", f"could not send the result to the parent: {type(exc).__name__}: {exc}"))
+            conn.send(
+                ("error", f"could not send the result to the parent: {type(exc).__name__}: {exc}")
+            )
     conn.close()
 
 
@@ -234,9 +264,18 @@ class _Slot:
 class Runner:
     """Runs ``jobs`` into ``out``; see the module docstring."""
 
-    def __init__(self, out: Path, suite: str, jobs: list[Job], scenarios: dict[str, Any],
-                 opts: RunOptions, api: Any, argv: list[str] | None = None, resume: bool = False,
-                 log: Callable[[str], None] | None = None) -> None:
+    def __init__(
+        self,
+        out: Path,
+        suite: str,
+        jobs: list[Job],
+        scenarios: dict[str, Any],
+        opts: RunOptions,
+        api: Any,
+        argv: list[str] | None = None,
+        resume: bool = False,
+        log: Callable[[str], None] | None = None,
+    ) -> None:
         self.out = Path(out)
         self.suite = suite
         self.jobs = list(jobs)
@@ -263,13 +302,17 @@ class Runner:
     def _open_bar(self, total: int, initial: int) -> None:
         if self.opts.quiet:
             return
-        try:
-            from tqdm import tqdm
-        except ImportError:
-            return
+        from tqdm import tqdm
+
         tqdm.monitor_interval = 0  # no monitor thread: the parent forks, threads and fork mix badly
-        self._bar = tqdm(total=total, initial=initial, unit="job", file=sys.stderr, dynamic_ncols=True,
-                         smoothing=0.1)
+        self._bar = tqdm(
+            total=total,
+            initial=initial,
+            unit="job",
+            file=sys.stderr,
+            dynamic_ncols=True,
+            smoothing=0.1,
+        )
 
     # -- meta
     def _write_meta_start(self) -> dict[str, Any]:
@@ -279,22 +322,36 @@ class Runner:
             old = m.get("plan", {})
             for key in ("jobs", "repeats", "warmup_steps", "pass_budget", "seed"):
                 if old.get(key) != plan[key]:
-                    raise RunError(f"--resume: {key} differs from the run in {self.out} "
-                                   f"(stored {_short(old.get(key))}, given {_short(plan[key])}); "
-                                   "resume with the same selection, or omit it to reuse the stored one")
+                    raise RunError(
+                        f"--resume: {key} differs from the run in {self.out} "
+                        f"(stored {_short(old.get(key))}, given {_short(plan[key])}); "
+                        "resume with the same selection, or omit it to reuse the stored one"
+                    )
             now = meta.scenario_descriptions(self.scenarios)
             for name, d in now.items():
                 was = m.get("scenarios", {}).get(name, {}).get("sha256")
                 if was is not None and d["sha256"] != was:
-                    raise RunError(f"--resume: scenario {name!r} changed since the run in {self.out} started "
-                                   f"({d['source']}: sha256 {str(d['sha256'])[:12]}, stored {was[:12]}); start a new run")
+                    raise RunError(
+                        f"--resume: scenario {name!r} changed since the run in {self.out} started "
+                        f"({d['source']}: sha256 {str(d['sha256'])[:12]}, stored {was[:12]}); "
+                        "start a new run"
+                    )
             if meta.git_state()["git_commit"] != m.get("git_commit"):
-                self.log(f"note: resuming at commit {meta.git_state()['git_commit']}, the run started at {m.get('git_commit')}")
-            m.setdefault("resumed", []).append({"at": meta.utc_now(), "command": self.argv,
-                                                "timeout": self.opts.timeout, "parallel": self.opts.parallel})
+                self.log(
+                    f"note: resuming at commit {meta.git_state()['git_commit']}, the run started "
+                    f"at {m.get('git_commit')}"
+                )
+            m.setdefault("resumed", []).append(
+                {
+                    "at": meta.utc_now(),
+                    "command": self.argv,
+                    "timeout": self.opts.timeout,
+                    "parallel": self.opts.parallel,
+                }
+            )
             m["finished"] = None
         else:
-            names = sorted({j.solver for j in self.jobs} | {worker.REFERENCE})
+            names = sorted({j.solver for j in self.jobs} | {storage.REFERENCE})
             m = meta.collect(self.argv, plan, names, self.scenarios, TIMING_NOTES)
         storage.write_json_atomic(m, self.out / "meta.json")
         return m
@@ -303,7 +360,11 @@ class Runner:
         m["finished"] = meta.utc_now()
         m["interrupted"] = interrupted
         frame = ledger.frame()
-        m["outcomes"] = {str(k): int(v) for k, v in frame["outcome"].value_counts().items()} if len(frame) else {}
+        m["outcomes"] = (
+            {str(k): int(v) for k, v in frame["outcome"].value_counts().items()}
+            if len(frame)
+            else {}
+        )
         storage.write_json_atomic(m, self.out / "meta.json")
 
     # -- sequences
@@ -317,15 +378,22 @@ class Runner:
 
     # -- workers and one job's life
     def _settings(self) -> worker.JobSettings:
-        return worker.JobSettings(repeats=self.opts.repeats, warmup_steps=self.opts.warmup_steps,
-                                  pass_budget=self.opts.pass_budget, seed=self.opts.seed,
-                                  blas_threads=self.opts.blas_threads)
+        return worker.JobSettings(
+            repeats=self.opts.repeats,
+            warmup_steps=self.opts.warmup_steps,
+            pass_budget=self.opts.pass_budget,
+            seed=self.opts.seed,
+            blas_threads=self.opts.blas_threads,
+        )
 
     def _spawn(self, slot: _Slot) -> None:
         ours, theirs = self.ctx.Pipe(duplex=True)
-        proc = self.ctx.Process(target=_serve, name=f"bench-worker:{slot.queue[0].solver}",
-                                args=(theirs, os.getpid(), self.api, self.scenarios, self.sequences,
-                                      self._settings()), daemon=True)
+        proc = self.ctx.Process(
+            target=_serve,
+            name=f"bench-worker:{slot.queue[0].solver}",
+            args=(theirs, os.getpid(), self.api, self.scenarios, self.sequences, self._settings()),
+            daemon=True,
+        )
         proc.start()
         theirs.close()  # the worker's end lives in the worker only: its death gives us EOF
         slot.proc, slot.conn = proc, ours
@@ -387,45 +455,78 @@ class Runner:
             return "done", "", payload
         return "error", str(payload), None
 
-    def _finish(self, slot: _Slot, pid: int, ledger: storage.Ledger, result: RunResult,
-                outcome: str, message: str, payload: worker.JobResult | None) -> None:
+    def _finish(
+        self,
+        slot: _Slot,
+        pid: int,
+        ledger: storage.Ledger,
+        result: RunResult,
+        outcome: str,
+        message: str,
+        payload: worker.JobResult | None,
+    ) -> None:
         job = slot.job
+        assert job is not None, "a slot finishes only the job it runs"
         wall = time.monotonic() - slot.started
         slot.job = None
         if payload is not None:
             key = job.job_id
             storage.write_part(self.out, storage.STEPS, key, payload.steps)
-            for name, df in ((storage.PROBLEMS, payload.problems), (storage.TRAJECTORIES, payload.trajectories),
-                             (storage.RUNS, payload.runs)):
+            for name, df in (
+                (storage.PROBLEMS, payload.problems),
+                (storage.TRAJECTORIES, payload.trajectories),
+                (storage.RUNS, payload.runs),
+            ):
                 if df is not None:
                     storage.write_part(self.out, name, key, df)
         else:
-            self._drop_parts(job)
-        ledger.add({
-            "job_id": job.job_id, "scenario": job.scenario, "solver": job.solver, "profile": job.profile,
-            "mode": job.mode, "outcome": outcome, "message": message, "wall_time": wall,
-            "repeats": payload.repeats if payload is not None else 0,
-            "worker_pid": pid, "timing": self.opts.parallel == 1,
-            "finished": meta.utc_now(),
-        })
+            storage.drop_parts(self.out, job.job_id)
+        ledger.add(
+            job_row(
+                job,
+                outcome,
+                message,
+                wall,
+                repeats=payload.repeats if payload is not None else 0,
+                worker_pid=pid,
+                timing=self.opts.parallel == 1,
+                finished=meta.utc_now(),
+            )
+        )
         result.outcomes[outcome] = result.outcomes.get(outcome, 0) + 1
         first = message.strip().splitlines()[-1] if message.strip() else ""
         if outcome != "done":
             result.failed.append((job.job_id, outcome, first))
-        line = f"{job.job_id}: {outcome} ({wall:.1f} s)" + (f": {first}" if outcome != "done" else "")
+        line = f"{job.job_id}: {outcome} ({wall:.1f} s)" + (
+            f": {first}" if outcome != "done" else ""
+        )
         if self.opts.quiet or outcome != "done":
             self.log(line)
         if self._bar is not None:
             self._bar.update(1)
 
-    def _drop_parts(self, job: Job) -> None:
-        """Remove parts a killed earlier attempt of this job may have left (no stale rows)."""
-        for name in storage.PART_TABLES:
-            p = self.out / f"{name}.parquet" / storage.part_name(job.job_id)
-            if p.exists():
-                p.unlink()
-
     def run(self) -> RunResult:
+        """Run the pending jobs into the results folder; see the module docstring.
+
+        Creates (or, on resume, checks) ``self.out``, writes ``meta.json``, makes or loads
+        each scenario's replay sequence, then runs every job without a ledger row in a
+        forked worker, writing its parts and ledger row as it finishes. Ctrl-C or SIGTERM
+        stops the run; the finished jobs are kept and ``meta.json`` says it was
+        interrupted.
+
+        Returns
+        -------
+        RunResult
+            The folder, the counts of planned / already-done jobs, the outcome counts, the
+            failed jobs as (job id, outcome, last line of the message), the wall time (s)
+            and whether the run was interrupted.
+
+        Raises
+        ------
+        RunError
+            When the folder cannot be used: not empty without resume, no meta.json on
+            resume, not writable, or a plan or scenario that differs from the stored one.
+        """
         t0 = time.monotonic()
         prepare_out_dir(self.out, self.resume)
         m = self._write_meta_start()
@@ -463,8 +564,16 @@ class Runner:
                     elif slot.deadline <= now:
                         pid = slot.proc.pid
                         self._discard(slot)
-                        self._finish(slot, pid, ledger, result, "timed_out",
-                                     f"no result within the time limit of {self.opts.timeout:g} s (worker killed)", None)
+                        self._finish(
+                            slot,
+                            pid,
+                            ledger,
+                            result,
+                            "timed_out",
+                            f"no result within the time limit of {self.opts.timeout:g} s (worker "
+                            "killed)",
+                            None,
+                        )
                     else:
                         continue
                     if not self._dispatch(slot):
@@ -473,8 +582,10 @@ class Runner:
             result.interrupted = True
             for slot in slots:
                 self._discard(slot)
-            self.log(f"interrupted: {len(ledger.rows)} of {len(self.jobs)} jobs kept in {self.out}; "
-                     f"finish with: python -m bench run --resume --out {self.out}")
+            self.log(
+                f"interrupted: {len(ledger.rows)} of {len(self.jobs)} jobs kept in {self.out}; "
+                f"finish with: python -m bench run --resume --out {self.out}"
+            )
         finally:
             gc.unfreeze()
             signal.signal(signal.SIGTERM, old_term)

@@ -9,6 +9,7 @@ is derived from its job, so rerunning a job replaces its part and never duplicat
 ``pandas.read_parquet(folder)`` reads a folder as one table; ``read_table`` also unifies
 column sets that differ between parts (trajectories of robots with different joint counts).
 """
+
 from __future__ import annotations
 
 import json
@@ -36,44 +37,108 @@ _str = pa.string()
 _list = pa.list_(pa.float64())
 
 SCHEMAS: dict[str, pa.Schema] = {
-    JOBS: pa.schema([
-        ("job_id", _str), ("scenario", _str), ("solver", _str), ("profile", _str), ("mode", _str),
-        ("outcome", _str), ("message", _str), ("wall_time", _f64), ("repeats", pa.int64()),
-        ("worker_pid", pa.int64()), ("timing", pa.bool_()), ("finished", _str),
-    ]),
-    STEPS: pa.schema([
-        ("scenario", _str), ("solver", _str), ("profile", _str), ("mode", _str),
-        ("step", pa.int64()), ("repeat", pa.int64()), ("status", _str),
-        ("setup_time", _f64), ("solve_time", _f64), ("iterations", _f64), ("u", _list),
-        ("err_u", _f64), ("obj_gap", _f64), ("eq_residual", _f64), ("bound_violation", _f64),
-        ("stationarity", _f64), ("passed", pa.bool_()), ("fallback", pa.bool_()),
-        ("network_time", _f64), ("raw_status", _str), ("info_times", _str),
-    ]),
-    PROBLEMS: pa.schema([
-        ("scenario", _str), ("source", _str), ("profile", _str), ("mode", _str),
-        ("step", pa.int64()), ("n", pa.int64()), ("m", pa.int64()),
-        ("G", _list), ("uhat", _list), ("A", _list), ("b", _list), ("lb", _list), ("ub", _list),
-        ("u_ref", _list), ("ref_status", _str), ("f_ref", _f64),
-    ]),
-    RUNS: pa.schema([
-        ("scenario", _str), ("solver", _str), ("profile", _str), ("mode", _str),
-        ("steps", pa.int64()), ("max_path_error", _f64), ("rms_path_error", _f64),
-        ("min_clearance", _f64), ("min_clearance_per_link", _list),
-        ("collisions", pa.int64()), ("fallbacks", pa.int64()),
-    ]),
+    JOBS: pa.schema(
+        [
+            ("job_id", _str),
+            ("scenario", _str),
+            ("solver", _str),
+            ("profile", _str),
+            ("mode", _str),
+            ("outcome", _str),
+            ("message", _str),
+            ("wall_time", _f64),
+            ("repeats", pa.int64()),
+            ("worker_pid", pa.int64()),
+            ("timing", pa.bool_()),
+            ("finished", _str),
+        ]
+    ),
+    STEPS: pa.schema(
+        [
+            ("scenario", _str),
+            ("solver", _str),
+            ("profile", _str),
+            ("mode", _str),
+            ("step", pa.int64()),
+            ("repeat", pa.int64()),
+            ("status", _str),
+            ("setup_time", _f64),
+            ("solve_time", _f64),
+            ("iterations", _f64),
+            ("u", _list),
+            ("err_u", _f64),
+            ("obj_gap", _f64),
+            ("eq_residual", _f64),
+            ("bound_violation", _f64),
+            ("stationarity", _f64),
+            ("passed", pa.bool_()),
+            ("fallback", pa.bool_()),
+            ("network_time", _f64),
+            ("raw_status", _str),
+            ("info_times", _str),
+        ]
+    ),
+    PROBLEMS: pa.schema(
+        [
+            ("scenario", _str),
+            ("source", _str),
+            ("profile", _str),
+            ("mode", _str),
+            ("step", pa.int64()),
+            ("n", pa.int64()),
+            ("m", pa.int64()),
+            ("G", _list),
+            ("uhat", _list),
+            ("A", _list),
+            ("b", _list),
+            ("lb", _list),
+            ("ub", _list),
+            ("u_ref", _list),
+            ("ref_status", _str),
+            ("f_ref", _f64),
+        ]
+    ),
+    RUNS: pa.schema(
+        [
+            ("scenario", _str),
+            ("solver", _str),
+            ("profile", _str),
+            ("mode", _str),
+            ("steps", pa.int64()),
+            ("max_path_error", _f64),
+            ("rms_path_error", _f64),
+            ("min_clearance", _f64),
+            ("min_clearance_per_link", _list),
+            ("collisions", pa.int64()),
+            ("fallbacks", pa.int64()),
+        ]
+    ),
 }
 #: Columns every trajectories part starts with; the rest are Trajectory.frame()'s.
 TRAJECTORY_KEYS = ["scenario", "solver", "profile", "mode"]
 
 
-class StorageError(OSError):
-    """The results folder cannot be created, written or read as a results folder."""
+#: The solver whose closed loop makes each scenario's replay sequence (the yardstick of
+#: every error), and the profile it is made with (it has no tolerance parameters).
+REFERENCE = "reference"
+REFERENCE_PROFILE = "default"
 
 
 def part_name(key: str) -> str:
     """File name of the part for ``key`` (a job id such as ``case_i/osqp/mid/replay``)."""
     safe = re.sub(r"[^A-Za-z0-9_.=+-]", "_", key.replace("/", "__"))
     return f"{safe}.parquet"
+
+
+def part_path(results_dir: Path | str, name: str, key: str) -> Path:
+    """Path of the part of table ``name`` for ``key`` inside ``results_dir``."""
+    return Path(results_dir) / f"{name}.parquet" / part_name(key)
+
+
+def source_key(scenario: str) -> str:
+    """Part key of the replay source of ``scenario``: the reference's closed loop whose QPs
+    every solver replays (its problems, trajectories and runs parts)."""
+    return f"{scenario}/{REFERENCE}/{REFERENCE_PROFILE}/replay-source"
 
 
 def _fsync_dir(path: Path) -> None:
@@ -146,13 +211,26 @@ def write_part(results_dir: Path, name: str, key: str, df: pd.DataFrame) -> Path
     """Write one job's rows of table ``name`` as its part file (atomically); returns the path."""
     if name not in PART_TABLES:
         raise ValueError(f"unknown part table {name!r}; valid: {', '.join(PART_TABLES)}")
-    path = Path(results_dir) / f"{name}.parquet" / part_name(key)
+    path = part_path(results_dir, name, key)
     write_atomic(to_table(name, df), path)
     return path
 
 
 def has_part(results_dir: Path, name: str, key: str) -> bool:
-    return (Path(results_dir) / f"{name}.parquet" / part_name(key)).is_file()
+    return part_path(results_dir, name, key).is_file()
+
+
+def read_part(results_dir: Path | str, name: str, key: str) -> pd.DataFrame:
+    """The rows of one part of table ``name`` (it must exist: see ``has_part``)."""
+    return pq.read_table(part_path(results_dir, name, key)).to_pandas()
+
+
+def drop_parts(results_dir: Path | str, key: str) -> None:
+    """Remove every part of ``key`` (what a killed earlier attempt of a job may have left)."""
+    for name in PART_TABLES:
+        path = part_path(results_dir, name, key)
+        if path.exists():
+            path.unlink()
 
 
 def read_table(results_dir: Path | str, name: str) -> pd.DataFrame:
@@ -165,12 +243,20 @@ def read_table(results_dir: Path | str, name: str) -> pd.DataFrame:
     if path.is_file():
         return pq.read_table(path).to_pandas()
     if path.is_dir():
-        files = sorted(p for p in path.iterdir() if p.suffix == ".parquet" and not p.name.startswith((".", "_")))
+        files = sorted(
+            p
+            for p in path.iterdir()
+            if p.suffix == ".parquet" and not p.name.startswith((".", "_"))
+        )
         if files:
             tables = [pq.read_table(p) for p in files]
             return pa.concat_tables(tables, promote_options="default").to_pandas()
     schema = SCHEMAS.get(name)
-    return schema.empty_table().to_pandas() if schema is not None else pd.DataFrame(columns=TRAJECTORY_KEYS)
+    return (
+        schema.empty_table().to_pandas()
+        if schema is not None
+        else pd.DataFrame(columns=TRAJECTORY_KEYS)
+    )
 
 
 class Ledger:

@@ -4,12 +4,29 @@ One job = (scenario, solver, profile, mode). A suite gives the default lists; op
 the command line replace any of them. ``ALL`` means every available solver (or every
 profile) at the time the suite is resolved.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Iterable, Sequence
 
 import solvers
+
+from .errors import SelectionError
+
+__all__ = [
+    "ALL",
+    "MODES",
+    "SUITES",
+    "Job",
+    "SelectionError",
+    "Suite",
+    "get_suite",
+    "resolve",
+    "resolve_profiles",
+    "resolve_solvers",
+    "split_values",
+]
 
 ALL = "all"
 MODES = ("replay", "closed_loop")
@@ -20,8 +37,8 @@ class Suite:
     name: str
     description: str
     scenarios: tuple[str, ...]
-    solvers: tuple[str, ...] | str     # names, or ALL (every available solver)
-    profiles: tuple[str, ...] | str    # names, or ALL
+    solvers: tuple[str, ...] | str  # names, or ALL (every available solver)
+    profiles: tuple[str, ...] | str  # names, or ALL
     modes: tuple[str, ...]
     repeats: int
     #: for a tuple of solvers: take those available and skip the rest (a smoke suite
@@ -32,7 +49,8 @@ class Suite:
 SUITES: dict[str, Suite] = {
     "paper": Suite(
         name="paper",
-        description="the paper's two cases with and without obstacle; every available solver; profile mid; both modes",
+        description="the paper's two cases with and without obstacle; every available solver; "
+        "profile mid; both modes",
         scenarios=("case_i", "case_i_free", "case_ii", "case_ii_free"),
         solvers=ALL,
         profiles=("mid",),
@@ -50,10 +68,6 @@ SUITES: dict[str, Suite] = {
         skip_unavailable=True,
     ),
 }
-
-
-class SelectionError(ValueError):
-    """An unknown suite, scenario, solver, profile or mode; the message lists the valid ones."""
 
 
 @dataclass(frozen=True, order=True)
@@ -79,7 +93,7 @@ def get_suite(name: str) -> Suite:
     return SUITES[name]
 
 
-def _split(values: Iterable[str] | None) -> list[str] | None:
+def split_values(values: Iterable[str] | None) -> list[str] | None:
     """Accept repeated options and comma-separated lists alike."""
     if values is None:
         return None
@@ -90,7 +104,9 @@ def _split(values: Iterable[str] | None) -> list[str] | None:
 def _check(kind: str, chosen: Sequence[str], valid: Sequence[str]) -> None:
     bad = [c for c in chosen if c not in valid]
     if bad:
-        raise SelectionError(f"unknown {kind} {', '.join(map(repr, bad))}; valid: {', '.join(valid)}")
+        raise SelectionError(
+            f"unknown {kind} {', '.join(map(repr, bad))}; valid: {', '.join(valid)}"
+        )
 
 
 def resolve_solvers(chosen: Sequence[str] | str, skip_unavailable: bool = False) -> list[str]:
@@ -106,7 +122,9 @@ def resolve_solvers(chosen: Sequence[str] | str, skip_unavailable: bool = False)
         if known:
             m = known[0]
             raise SelectionError(f"solver {m!r} is not available here: {unavail[m]}")
-        raise SelectionError(f"unknown solver {', '.join(map(repr, missing))}; valid: {', '.join(avail)} (or all)")
+        raise SelectionError(
+            f"unknown solver {', '.join(map(repr, missing))}; valid: {', '.join(avail)} (or all)"
+        )
     return list(dict.fromkeys(chosen))
 
 
@@ -132,14 +150,25 @@ def resolve(
     scenario file the caller already loaded). Raises ``SelectionError``.
     """
     s = get_suite(suite)
-    scen = _split(scenarios) or list(s.scenarios)
+    scen = split_values(scenarios) or list(s.scenarios)
     _check("scenario", scen, list(valid_scenarios))
-    explicit_solvers = _split(solver_names)
-    names = resolve_solvers(explicit_solvers or s.solvers, skip_unavailable=s.skip_unavailable and not explicit_solvers)
+    explicit_solvers = split_values(solver_names)
+    names = resolve_solvers(
+        explicit_solvers or s.solvers, skip_unavailable=s.skip_unavailable and not explicit_solvers
+    )
     if not names:
-        raise SelectionError(f"suite {suite!r}: none of its solvers is available here; available: {', '.join(solvers.available())}")
-    profs = resolve_profiles(_split(profiles) or s.profiles)
-    mds = _split(modes) or list(s.modes)
+        raise SelectionError(
+            f"suite {suite!r}: none of its solvers is available here; available: "
+            f"{', '.join(solvers.available())}"
+        )
+    profs = resolve_profiles(split_values(profiles) or s.profiles)
+    mds = split_values(modes) or list(s.modes)
     _check("mode", mds, list(MODES))
-    jobs = {Job(sc, md, pr, so) for sc in dict.fromkeys(scen) for md in dict.fromkeys(mds) for pr in profs for so in names}
+    jobs = {
+        Job(sc, md, pr, so)
+        for sc in dict.fromkeys(scen)
+        for md in dict.fromkeys(mds)
+        for pr in profs
+        for so in names
+    }
     return sorted(jobs)

@@ -17,11 +17,10 @@ Timing protocol (both modes), recorded in meta.json's ``timing_notes``:
   library's calls); the harness adds none of its own to them.
 Errors against the reference and residuals are computed after the timed passes.
 """
+
 from __future__ import annotations
 
 import gc
-import json
-import math
 import os
 import random
 import time
@@ -34,12 +33,12 @@ import pandas as pd
 import solvers
 from solvers import Solution, StepQP
 
-from . import metrics
+from . import storage
+from .rows import problem_rows, run_row, step_rows, trajectory_frame
 from .suites import Job
 
-REFERENCE = "reference"
-#: Profile the reference solver is made with (it has no tolerance parameters).
-REFERENCE_PROFILE = "default"
+#: the yardstick solver and the profile it is made with (re-exported from ``bench.storage``)
+REFERENCE, REFERENCE_PROFILE = storage.REFERENCE, storage.REFERENCE_PROFILE
 
 
 @dataclass
@@ -57,10 +56,10 @@ class QPSequence:
 @dataclass
 class JobSettings:
     repeats: int = 5
-    warmup_steps: int = 10          # -1: the whole sequence
-    pass_budget: float = 1.0        # s of timed passes after which no new pass starts; 0: none
+    warmup_steps: int = 10  # -1: the whole sequence
+    pass_budget: float = 1.0  # s of timed passes after which no new pass starts; 0: none
     seed: int = 0
-    blas_threads: int | None = 1    # limit BLAS/OpenMP threads in the worker (None: leave)
+    blas_threads: int | None = 1  # limit BLAS/OpenMP threads in the worker (None: leave)
 
 
 @dataclass
@@ -107,93 +106,6 @@ def warm_up(solver: solvers.Solver, qps: Sequence[StepQP], steps: int) -> int:
     return n
 
 
-def info_times(info: dict[str, Any]) -> str:
-    """The adapter's extra timings (numeric ``*_time`` entries of ``Solution.info``, s) as a
-    JSON object: e.g. CVXPY's per-step ``compile_time`` / ``unpack_time``, qpsolvers'
-    ``build_time``, a network's one-off ``compile_time`` on its first solve."""
-    times = {k: float(v) for k, v in info.items()
-             if k.endswith("_time") and k != "network_time" and isinstance(v, (int, float)) and not isinstance(v, bool)}
-    return json.dumps(times, sort_keys=True) if times else "{}"
-
-
-def step_rows(
-    job: Job,
-    qps: Sequence[StepQP],
-    sols: Sequence[Solution],
-    u_ref: Sequence[np.ndarray | None],
-    repeat: int,
-    tolerance: float,
-    fallback: Sequence[bool] | None = None,
-    cache: dict | None = None,
-) -> list[dict[str, Any]]:
-    """Rows of steps.parquet for one pass. ``cache`` maps (step, u bytes) to errors so
-    identical answers across repeats are checked once."""
-    rows = []
-    cache = {} if cache is None else cache
-    for k, (qp, sol) in enumerate(zip(qps, sols)):
-        u = sol.u if sol.ok else None
-        key = (k, None if u is None else u.tobytes())
-        err = cache.get(key)
-        if err is None:
-            err = cache[key] = metrics.step_errors(qp, u, u_ref[k])
-        info = sol.info if isinstance(sol.info, dict) else {}
-        nt = info.get("network_time", math.nan)
-        rows.append({
-            "scenario": job.scenario, "solver": job.solver, "profile": job.profile, "mode": job.mode,
-            "step": k, "repeat": repeat, "status": sol.status.value,
-            "setup_time": float(sol.setup_time), "solve_time": float(sol.solve_time),
-            "iterations": math.nan if sol.iterations is None else float(sol.iterations),
-            "u": [] if u is None else [float(x) for x in u],
-            "err_u": err.err_u, "obj_gap": err.obj_gap, "eq_residual": err.eq_residual,
-            "bound_violation": err.bound_violation, "stationarity": err.stationarity,
-            "passed": metrics.passed(u is not None, err, tolerance),
-            "fallback": bool(fallback[k]) if fallback is not None else False,
-            "network_time": float(nt) if isinstance(nt, (int, float)) else math.nan,
-            "raw_status": str(info.get("raw_status", "")),
-            "info_times": info_times(info),
-        })
-    return rows
-
-
-def problem_rows(scenario: str, source: str, profile: str, mode: str, seq: QPSequence) -> pd.DataFrame:
-    rows = []
-    for k, (qp, ref) in enumerate(zip(seq.qps, seq.ref)):
-        d = qp.to_dict()
-        rows.append({
-            "scenario": scenario, "source": source, "profile": profile, "mode": mode, "step": k,
-            "n": qp.n, "m": qp.m, "G": d["G"], "uhat": d["uhat"],
-            "A": [float(x) for x in np.asarray(qp.A).ravel()], "b": d["b"], "lb": d["lb"], "ub": d["ub"],
-            "u_ref": [] if not ref.ok else [float(x) for x in ref.u], "ref_status": ref.status.value,
-            "f_ref": qp.objective(ref.u) if ref.ok else math.nan,
-        })
-    return pd.DataFrame(rows)
-
-
-def trajectory_frame(traj: Any, scenario: str, solver: str, profile: str, mode: str) -> pd.DataFrame:
-    """``Trajectory.frame()`` with the key columns in front; enum values stored as text."""
-    frame = traj.frame().copy()
-    for col in frame.columns:
-        if frame[col].dtype == object:
-            frame[col] = frame[col].map(lambda v: getattr(v, "value", v))
-    keys = pd.DataFrame({"scenario": scenario, "solver": solver, "profile": profile, "mode": mode},
-                        index=frame.index)
-    return pd.concat([keys, frame], axis=1)
-
-
-def run_row(summary: dict, scenario: str, solver: str, profile: str, mode: str) -> pd.DataFrame:
-    per_link = [float(x) for x in summary.get("min_clearance_per_link", [])]
-    return pd.DataFrame([{
-        "scenario": scenario, "solver": solver, "profile": profile, "mode": mode,
-        "steps": int(summary.get("steps", -1)),
-        "max_path_error": float(summary["max_path_error"]),
-        "rms_path_error": float(summary["rms_path_error"]),
-        "min_clearance": float(summary["min_clearance"]),
-        "min_clearance_per_link": per_link,
-        "collisions": int(summary["collisions"]),
-        "fallbacks": int(summary["fallbacks"]),
-    }])
-
-
 def run_replay(job: Job, seq: QPSequence, settings: JobSettings) -> JobResult:
     """Solve the recorded sequence ``repeats`` times in order with one solver object."""
     tol = solvers.get_profile(job.profile).tolerance
@@ -214,11 +126,21 @@ def run_replay(job: Job, seq: QPSequence, settings: JobSettings) -> JobResult:
         spent += time.perf_counter() - t0
     u_ref = seq.u_ref
     cache: dict = {}
-    rows = [r for i, sols in enumerate(passes) for r in step_rows(job, seq.qps, sols, u_ref, i, tol, cache=cache)]
-    return JobResult(steps=pd.DataFrame(rows), repeats=len(passes), info={"warmup_steps": n_warm, "pass_time": spent})
+    rows = [
+        r
+        for i, sols in enumerate(passes)
+        for r in step_rows(job, seq.qps, sols, u_ref, i, tol, cache=cache)
+    ]
+    return JobResult(
+        steps=pd.DataFrame(rows),
+        repeats=len(passes),
+        info={"warmup_steps": n_warm, "pass_time": spent},
+    )
 
 
-def run_closed_loop(job: Job, api: Any, scenario: Any, seq: QPSequence, settings: JobSettings) -> JobResult:
+def run_closed_loop(
+    job: Job, api: Any, scenario: Any, seq: QPSequence, settings: JobSettings
+) -> JobResult:
     """Let the solver drive its own simulation once (after a warm-up on ``seq``)."""
     tol = solvers.get_profile(job.profile).tolerance
     solver = solvers.make(job.solver, job.profile)
@@ -262,8 +184,6 @@ _THREAD_LIMIT = None
 def _limit_threads(n: int) -> None:
     """Limit BLAS/OpenMP pools to ``n`` threads for this process (threadpoolctl, if installed)."""
     global _THREAD_LIMIT
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return
+    from threadpoolctl import threadpool_limits
+
     _THREAD_LIMIT = threadpool_limits(limits=n)

@@ -7,6 +7,7 @@
 
 Units inside: m, rad, s. Files use mm and degrees. See docs/MODEL.md.
 """
+
 from .config import Scenario, load, names
 from .errors import ScenarioError
 from .simulation import StepRecord, Trajectory, simulate

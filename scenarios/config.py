@@ -5,6 +5,7 @@ may start from another with ``base = "NAME"`` (a shipped name or a path relative
 file) and override sections; tables merge key by key, ``obstacles`` is replaced whole.
 Every problem is reported as ``ScenarioError`` naming the file, the key and the value.
 """
+
 from __future__ import annotations
 
 import math
@@ -14,11 +15,12 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ScenarioError, read_toml
+from .errors import ScenarioError
 from .fuzzy import load_rules
 from .geometry import Circle
 from .kinematics import PlanarArm
 from .step_problem import Limits
+from .toml_files import read_toml
 from .weighting import POLICIES, WeightingSettings
 
 DATA_DIR = Path(__file__).with_name("data")
@@ -28,15 +30,37 @@ FALLBACKS = ("least_squares", "brake")  # see scenarios/simulation.py
 # numbers), "table-list" for obstacles.
 SCHEMA: dict[str, dict[str, str]] = {
     "": {"name": "str", "description": "str", "base": "str", "obstacles": "table-list"},
-    "robot": {"link_lengths_mm": "list", "joint_min_deg": "list", "joint_max_deg": "list",
-              "max_velocity_deg_s": "list", "max_acceleration_deg_s2": "list"},
+    "robot": {
+        "link_lengths_mm": "list",
+        "joint_min_deg": "list",
+        "joint_max_deg": "list",
+        "max_velocity_deg_s": "list",
+        "max_acceleration_deg_s2": "list",
+    },
     "initial": {"q_deg": "list"},
-    "path": {"kind": "str", "velocity_mm_s": "list", "duration_s": "num", "start": "str",
-             "start_mm": "list"},
-    "control": {"step_s": "num", "differential_motion_deg": "num", "accept_tolerance": "num",
-                "equality_unit_mm": "num", "max_correction_mm": "num", "fallback": "str"},
-    "weighting": {"policy": "str", "d_min_mm": "num", "G_min": "num", "Y_max": "num",
-                  "dexterity_floor": "num", "rules": "str"},
+    "path": {
+        "kind": "str",
+        "velocity_mm_s": "list",
+        "duration_s": "num",
+        "start": "str",
+        "start_mm": "list",
+    },
+    "control": {
+        "step_s": "num",
+        "differential_motion_deg": "num",
+        "accept_tolerance": "num",
+        "equality_unit_mm": "num",
+        "max_correction_mm": "num",
+        "fallback": "str",
+    },
+    "weighting": {
+        "policy": "str",
+        "d_min_mm": "num",
+        "G_min": "num",
+        "Y_max": "num",
+        "dexterity_floor": "num",
+        "rules": "str",
+    },
 }
 OBSTACLE_KEYS = {"centre_mm": "list", "radius_mm": "num"}
 
@@ -55,10 +79,10 @@ class LinePath:
 
 @dataclass(frozen=True, eq=False)
 class Control:
-    dt: float                  # s, control step
-    delta: float               # rad, the differential joint motion (u multiplies it)
-    accept_tolerance: float    # an answer with residuals above this (QP units) is not applied
-    row_unit: float = 1e-3     # m: the length unit of the QP's equality rows A, b
+    dt: float  # s, control step
+    delta: float  # rad, the differential joint motion (u multiplies it)
+    accept_tolerance: float  # an answer with residuals above this (QP units) is not applied
+    row_unit: float = 1e-3  # m: the length unit of the QP's equality rows A, b
     max_correction: float = 5e-4  # m: most tracking error corrected in one step
     fallback: str = "least_squares"  # what is applied when a solver's answer is refused
 
@@ -72,12 +96,12 @@ class Scenario:
     description: str
     arm: PlanarArm
     limits: Limits
-    q0: np.ndarray             # rad, (n,)
+    q0: np.ndarray  # rad, (n,)
     path: LinePath
     obstacles: tuple[Circle, ...]
     control: Control
     weighting: WeightingSettings
-    source: str                # the file it was loaded from
+    source: str  # the file it was loaded from
 
     @property
     def steps(self) -> int:
@@ -98,7 +122,12 @@ def _resolve(name_or_path: str | Path, relative_to: Path | None = None) -> Path:
     shipped = DATA_DIR / f"{name_or_path}.toml"
     if shipped.exists():
         return shipped
-    raise ScenarioError(name_or_path, "(name)", str(name_or_path), f"a shipped scenario ({', '.join(names())}) or a .toml path")
+    raise ScenarioError(
+        name_or_path,
+        "(name)",
+        str(name_or_path),
+        f"a shipped scenario ({', '.join(names())}) or a .toml path",
+    )
 
 
 def _read(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
@@ -128,12 +157,19 @@ def _check_keys(path: Path, data: dict[str, Any]) -> None:
             for sub, sval in value.items():
                 kind = SCHEMA[key].get(sub)
                 if kind is None:
-                    raise ScenarioError(path, f"{key}.{sub}", sval, f"one of the keys {sorted(SCHEMA[key])}")
+                    raise ScenarioError(
+                        path, f"{key}.{sub}", sval, f"one of the keys {sorted(SCHEMA[key])}"
+                    )
                 _check_kind(path, f"{key}.{sub}", sval, kind)
         elif key in SCHEMA[""]:
             _check_kind(path, key, value, SCHEMA[""][key])
         else:
-            raise ScenarioError(path, key, value, f"a known key ({', '.join(sorted(set(SCHEMA) - {''} | set(SCHEMA[''])))})")
+            raise ScenarioError(
+                path,
+                key,
+                value,
+                f"a known key ({', '.join(sorted(set(SCHEMA) - {''} | set(SCHEMA[''])))})",
+            )
 
 
 def _check_kind(path: Path, key: str, value: Any, kind: str) -> None:
@@ -152,28 +188,52 @@ def _check_kind(path: Path, key: str, value: Any, kind: str) -> None:
         for i, obs in enumerate(value):
             for sub, sval in obs.items():
                 if sub not in OBSTACLE_KEYS:
-                    raise ScenarioError(path, f"obstacles[{i}].{sub}", sval, f"one of {sorted(OBSTACLE_KEYS)}")
+                    raise ScenarioError(
+                        path, f"obstacles[{i}].{sub}", sval, f"one of {sorted(OBSTACLE_KEYS)}"
+                    )
                 _check_kind(path, f"obstacles[{i}].{sub}", sval, OBSTACLE_KEYS[sub])
             for sub in OBSTACLE_KEYS:
                 if sub not in obs:
-                    raise ScenarioError(path, f"obstacles[{i}].{sub}", "missing", "centre_mm and radius_mm")
+                    raise ScenarioError(
+                        path, f"obstacles[{i}].{sub}", "missing", "centre_mm and radius_mm"
+                    )
 
 
 def _need(path: Path, data: dict[str, Any], section: str, key: str) -> Any:
     if section not in data or key not in data[section]:
-        raise ScenarioError(path, f"{section}.{key}", "missing", "a value (see scenarios/data/case_i.toml)")
+        raise ScenarioError(
+            path, f"{section}.{key}", "missing", "a value (see scenarios/data/case_i.toml)"
+        )
     return data[section][key]
 
 
 def load(name_or_path: str | Path) -> Scenario:
-    """Load a shipped scenario by name, or any scenario file by path, validated."""
+    """Load a shipped scenario by name, or any scenario file by path, validated.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A shipped name (``scenarios.names()``) or the path of a scenario TOML file.
+
+    Returns
+    -------
+    Scenario
+        Frozen, in SI units (m, rad, s); the file's mm and degrees are converted here.
+
+    Raises
+    ------
+    ScenarioError
+        For any malformed or out-of-range input, naming the file, the key and the value.
+    """
     path = _resolve(name_or_path)
     data = _read(path)
 
     def vec(section: str, key: str, n: int | None = None, scale: float = 1.0) -> np.ndarray:
         v = np.array(_need(path, data, section, key), dtype=float) * scale
         if n is not None and v.shape[0] != n:
-            raise ScenarioError(path, f"{section}.{key}", data[section][key], f"{n} values, one per joint")
+            raise ScenarioError(
+                path, f"{section}.{key}", data[section][key], f"{n} values, one per joint"
+            )
         return v
 
     def pos(section: str, key: str) -> float:
@@ -185,12 +245,19 @@ def load(name_or_path: str | Path) -> Scenario:
     mm, deg = 1e-3, math.pi / 180.0
     lengths = vec("robot", "link_lengths_mm", scale=mm)
     if lengths.shape[0] < 2 or (lengths <= 0).any():
-        raise ScenarioError(path, "robot.link_lengths_mm", data["robot"]["link_lengths_mm"], "at least 2 lengths, each > 0")
-    arm = PlanarArm(tuple(float(l) for l in lengths))
+        raise ScenarioError(
+            path,
+            "robot.link_lengths_mm",
+            data["robot"]["link_lengths_mm"],
+            "at least 2 lengths, each > 0",
+        )
+    arm = PlanarArm(tuple(float(length) for length in lengths))
     n = arm.n
     q_min, q_max = vec("robot", "joint_min_deg", n, deg), vec("robot", "joint_max_deg", n, deg)
     if (q_min >= q_max).any():
-        raise ScenarioError(path, "robot.joint_min_deg", data["robot"]["joint_min_deg"], "each below joint_max_deg")
+        raise ScenarioError(
+            path, "robot.joint_min_deg", data["robot"]["joint_min_deg"], "each below joint_max_deg"
+        )
     v_max = vec("robot", "max_velocity_deg_s", n, deg)
     a_max = vec("robot", "max_acceleration_deg_s2", n, deg)
     for key, v in (("max_velocity_deg_s", v_max), ("max_acceleration_deg_s2", a_max)):
@@ -198,18 +265,27 @@ def load(name_or_path: str | Path) -> Scenario:
             raise ScenarioError(path, f"robot.{key}", data["robot"][key], "each > 0")
     q0 = vec("initial", "q_deg", n, deg)
     if (q0 < q_min).any() or (q0 > q_max).any():
-        raise ScenarioError(path, "initial.q_deg", data["initial"]["q_deg"], "inside the joint limits")
+        raise ScenarioError(
+            path, "initial.q_deg", data["initial"]["q_deg"], "inside the joint limits"
+        )
 
     kind = _need(path, data, "path", "kind")
     if kind != "line":
         raise ScenarioError(path, "path.kind", kind, '"line"')
     velocity = vec("path", "velocity_mm_s", scale=mm)
     if velocity.shape[0] != 2 or not np.any(velocity):
-        raise ScenarioError(path, "path.velocity_mm_s", data["path"]["velocity_mm_s"], "two numbers, not both 0")
+        raise ScenarioError(
+            path, "path.velocity_mm_s", data["path"]["velocity_mm_s"], "two numbers, not both 0"
+        )
     duration = pos("path", "duration_s")
     p_data = data["path"]
     if ("start" in p_data) == ("start_mm" in p_data):
-        raise ScenarioError(path, "path.start", p_data.get("start", p_data.get("start_mm")), 'exactly one of start = "end_effector" or start_mm = [x, y]')
+        raise ScenarioError(
+            path,
+            "path.start",
+            p_data.get("start", p_data.get("start_mm")),
+            'exactly one of start = "end_effector" or start_mm = [x, y]',
+        )
     if "start" in p_data:
         if p_data["start"] != "end_effector":
             raise ScenarioError(path, "path.start", p_data["start"], '"end_effector"')
@@ -223,8 +299,14 @@ def load(name_or_path: str | Path) -> Scenario:
     fallback = _need(path, data, "control", "fallback")
     if fallback not in FALLBACKS:
         raise ScenarioError(path, "control.fallback", fallback, f"one of {list(FALLBACKS)}")
-    control = Control(dt, delta, accept, pos("control", "equality_unit_mm") * mm,
-                      pos("control", "max_correction_mm") * mm, fallback)
+    control = Control(
+        dt,
+        delta,
+        accept,
+        pos("control", "equality_unit_mm") * mm,
+        pos("control", "max_correction_mm") * mm,
+        fallback,
+    )
     if control.steps(duration) < 1:
         raise ScenarioError(path, "control.step_s", dt, f"at most path.duration_s = {duration}")
     line = LinePath(start, velocity, duration)
@@ -233,14 +315,21 @@ def load(name_or_path: str | Path) -> Scenario:
     outside = (radii > arm.reach) | (radii < arm.inner_reach)
     if outside.any():
         t_bad = float(ts[np.argmax(outside)])
-        raise ScenarioError(path, "path", f"point at t = {t_bad:.3f} s is {radii[np.argmax(outside)] * 1e3:.1f} mm from the base",
-                            f"a path inside the arm's reach [{arm.inner_reach * 1e3:.1f}, {arm.reach * 1e3:.1f}] mm")
+        raise ScenarioError(
+            path,
+            "path",
+            f"point at t = {t_bad:.3f} s is {radii[np.argmax(outside)] * 1e3:.1f} mm from the base",
+            f"a path inside the arm's reach "
+            f"[{arm.inner_reach * 1e3:.1f}, {arm.reach * 1e3:.1f}] mm",
+        )
 
     obstacles = []
     for i, obs in enumerate(data.get("obstacles", [])):
         c = np.array(obs["centre_mm"], dtype=float) * mm
         if c.shape[0] != 2:
-            raise ScenarioError(path, f"obstacles[{i}].centre_mm", obs["centre_mm"], "two numbers [x, y]")
+            raise ScenarioError(
+                path, f"obstacles[{i}].centre_mm", obs["centre_mm"], "two numbers [x, y]"
+            )
         if obs["radius_mm"] <= 0:
             raise ScenarioError(path, f"obstacles[{i}].radius_mm", obs["radius_mm"], "a value > 0")
         obstacles.append(Circle((float(c[0]), float(c[1])), float(obs["radius_mm"]) * mm))
@@ -258,10 +347,24 @@ def load(name_or_path: str | Path) -> Scenario:
     rules_path = DATA_DIR / f"fuzzy_{rules_name}.toml"
     if not rules_path.exists():
         rules_path = _resolve(rules_name, path.parent)
-    weighting = WeightingSettings(policy=policy, d_min=pos("weighting", "d_min_mm") * mm, G_min=G_min,
-                                  Y_max=pos("weighting", "Y_max"), dexterity_floor=floor,
-                                  rules=load_rules(rules_path))
+    weighting = WeightingSettings(
+        policy=policy,
+        d_min=pos("weighting", "d_min_mm") * mm,
+        G_min=G_min,
+        Y_max=pos("weighting", "Y_max"),
+        dexterity_floor=floor,
+        rules=load_rules(rules_path),
+    )
     name = data.get("name", path.stem)
-    return Scenario(name=name, description=data.get("description", ""), arm=arm,
-                    limits=Limits(q_min, q_max, v_max, a_max), q0=q0, path=line,
-                    obstacles=tuple(obstacles), control=control, weighting=weighting, source=str(path))
+    return Scenario(
+        name=name,
+        description=data.get("description", ""),
+        arm=arm,
+        limits=Limits(q_min, q_max, v_max, a_max),
+        q0=q0,
+        path=line,
+        obstacles=tuple(obstacles),
+        control=control,
+        weighting=weighting,
+        source=str(path),
+    )

@@ -1,24 +1,27 @@
 """The one error type for bad scenario data: it names the file, the key and the value."""
+
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
-from typing import Any
+
+from solvers.errors import ArmBenchError
 
 
-class ScenarioError(ValueError):
-    """A malformed scenario or rules file, or a scenario that cannot be run."""
+class ScenarioError(ArmBenchError, ValueError):
+    """A malformed scenario or rules file, or a scenario that cannot be run.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file at fault.
+    key : str
+        The key within it, dotted (``"obstacles[0].radius_mm"``), or ``"(file)"``.
+    value : object
+        The offending value, as read.
+    expected : str
+        What would have been accepted.
+    """
 
     def __init__(self, path: str | Path, key: str, value: object, expected: str) -> None:
         self.path, self.key, self.value, self.expected = str(path), key, value, expected
         super().__init__(f"{path}: {key} = {value!r}: expected {expected}")
-
-
-def read_toml(path: Path) -> dict[str, Any]:
-    """Parse a TOML file; a missing or unparsable file is a ScenarioError naming it."""
-    try:
-        return tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ScenarioError(path, "(file)", str(path), "an existing file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(path, "(file)", str(exc), "valid TOML") from None

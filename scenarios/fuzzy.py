@@ -6,6 +6,7 @@ in [-1, 1]) and one output (the capability gamma_ij). Membership functions are t
 input labels to an output label. All of it is data, loaded from a TOML file
 (``scenarios/data/fuzzy_paper.toml``) and validated on load.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -13,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ScenarioError, read_toml
+from .errors import ScenarioError
+from .toml_files import read_toml
 
 
 def triangles(x: np.ndarray, abc: np.ndarray) -> np.ndarray:
@@ -45,23 +47,23 @@ class FuzzyRules:
     """A two-input, one-output Mamdani system (see module docstring)."""
 
     input_labels: tuple[str, ...]
-    input_mf: np.ndarray          # (L_in, 3), on [-1, 1]
+    input_mf: np.ndarray  # (L_in, 3), on [-1, 1]
     output_labels: tuple[str, ...]
-    output_mf: np.ndarray         # (L_out, 3), on the output universe
-    universe: np.ndarray          # (M,) sample points of the output
-    table: np.ndarray             # (L_in, L_in) int: output label index; rows Cd', columns SCd
+    output_mf: np.ndarray  # (L_out, 3), on the output universe
+    universe: np.ndarray  # (M,) sample points of the output
+    table: np.ndarray  # (L_in, L_in) int: output label index; rows Cd', columns SCd
     source: str = ""
 
     def infer(self, cd: np.ndarray, scd: np.ndarray) -> np.ndarray:
         """gamma for each pair (cd, scd), inputs clipped to [-1, 1]; same broadcast shape."""
         cd, scd = np.broadcast_arrays(np.clip(cd, -1, 1), np.clip(scd, -1, 1))
         shape = cd.shape
-        m1 = triangles(cd.ravel(), self.input_mf)                   # (K, L)
-        m2 = triangles(scd.ravel(), self.input_mf)                  # (K, L)
-        fire = np.minimum(m1[:, :, None], m2[:, None, :])           # (K, L, L) rule strengths
-        onehot = np.eye(len(self.output_labels))[self.table]        # (L, L, O)
-        clip = (fire[..., None] * onehot).max(axis=(1, 2))          # (K, O) max over rules
-        out_mu = triangles(self.universe, self.output_mf).T         # (O, M)
+        m1 = triangles(cd.ravel(), self.input_mf)  # (K, L)
+        m2 = triangles(scd.ravel(), self.input_mf)  # (K, L)
+        fire = np.minimum(m1[:, :, None], m2[:, None, :])  # (K, L, L) rule strengths
+        onehot = np.eye(len(self.output_labels))[self.table]  # (L, L, O)
+        clip = (fire[..., None] * onehot).max(axis=(1, 2))  # (K, O) max over rules
+        out_mu = triangles(self.universe, self.output_mf).T  # (O, M)
         agg = np.minimum(clip[:, :, None], out_mu[None]).max(axis=1)  # (K, M) max-min
         return centroid(self.universe, agg).reshape(shape)
 
@@ -70,10 +72,15 @@ def _triangle_table(path: Path, section: str, entry: dict, labels: list[str]) ->
     rows = []
     for lab in labels:
         if lab not in entry:
-            raise ScenarioError(path, f"{section}.{lab}", "missing", "a triangle [a, b, c] for every label")
+            raise ScenarioError(
+                path, f"{section}.{lab}", "missing", "a triangle [a, b, c] for every label"
+            )
         tri = entry[lab]
-        if (not isinstance(tri, list) or len(tri) != 3
-                or not all(isinstance(v, (int, float)) and np.isfinite(v) for v in tri)):
+        if (
+            not isinstance(tri, list)
+            or len(tri) != 3
+            or not all(isinstance(v, (int, float)) and np.isfinite(v) for v in tri)
+        ):
             raise ScenarioError(path, f"{section}.{lab}", tri, "three finite numbers [a, b, c]")
         if not tri[0] <= tri[1] <= tri[2] or tri[0] == tri[2]:
             raise ScenarioError(path, f"{section}.{lab}", tri, "a <= b <= c with a < c")
@@ -93,16 +100,25 @@ def load_rules(path: str | Path) -> FuzzyRules:
             raise ScenarioError(path, key, "missing", "sections input, output, rules")
     extra = set(data) - {"input", "output", "rules", "description"}
     if extra:
-        raise ScenarioError(path, "(top level)", sorted(extra), "only input, output, rules, description")
+        raise ScenarioError(
+            path, "(top level)", sorted(extra), "only input, output, rules, description"
+        )
     inp, out, rules = data["input"], data["output"], data["rules"]
     in_labels = inp.get("labels")
     out_labels = out.get("labels")
     for sec, labs in (("input.labels", in_labels), ("output.labels", out_labels)):
-        if not isinstance(labs, list) or not labs or not all(isinstance(s, str) for s in labs) or len(set(labs)) != len(labs):
+        if (
+            not isinstance(labs, list)
+            or not labs
+            or not all(isinstance(s, str) for s in labs)
+            or len(set(labs)) != len(labs)
+        ):
             raise ScenarioError(path, sec, labs, "a list of distinct label names")
     in_mf = _triangle_table(path, "input", inp, in_labels)
     if in_mf.min() < -1 or in_mf.max() > 1:
-        raise ScenarioError(path, "input", in_mf.tolist(), "triangles inside the normalised range [-1, 1]")
+        raise ScenarioError(
+            path, "input", in_mf.tolist(), "triangles inside the normalised range [-1, 1]"
+        )
     out_mf = _triangle_table(path, "output", out, out_labels)
     uni = out.get("universe")
     res = out.get("resolution", 801)
@@ -117,7 +133,9 @@ def load_rules(path: str | Path) -> FuzzyRules:
         raise ScenarioError(path, "rules.columns", columns, f"a permutation of {in_labels}")
     table = np.zeros((len(in_labels), len(in_labels)), dtype=int)
     for key in set(rules) - {"columns"} - set(in_labels):
-        raise ScenarioError(path, f"rules.{key}", rules[key], f"rows named by input labels {in_labels}")
+        raise ScenarioError(
+            path, f"rules.{key}", rules[key], f"rows named by input labels {in_labels}"
+        )
     for r, row_label in enumerate(in_labels):
         row = rules.get(row_label)
         if not isinstance(row, list) or len(row) != len(columns):
@@ -127,6 +145,11 @@ def load_rules(path: str | Path) -> FuzzyRules:
                 raise ScenarioError(path, f"rules.{row_label}", lab, f"one of {out_labels}")
             table[r, in_labels.index(col_label)] = out_labels.index(lab)
     return FuzzyRules(
-        input_labels=tuple(in_labels), input_mf=in_mf, output_labels=tuple(out_labels),
-        output_mf=out_mf, universe=np.linspace(uni[0], uni[1], res), table=table, source=str(path),
+        input_labels=tuple(in_labels),
+        input_mf=in_mf,
+        output_labels=tuple(out_labels),
+        output_mf=out_mf,
+        universe=np.linspace(uni[0], uni[1], res),
+        table=table,
+        source=str(path),
     )

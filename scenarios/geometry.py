@@ -1,4 +1,5 @@
 """Circular obstacles and link-obstacle distances (m)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -33,9 +34,9 @@ def link_clearances(joints: np.ndarray, obstacles: tuple[Circle, ...]) -> np.nda
     n = joints.shape[0] - 1
     if not obstacles:
         return np.full(n, np.inf)
-    centres = np.array([o.centre for o in obstacles])            # (k, 2)
-    radii = np.array([o.radius for o in obstacles])              # (k,)
-    a = joints[:-1][:, None, :]                                  # (n, 1, 2)
+    centres = np.array([o.centre for o in obstacles])  # (k, 2)
+    radii = np.array([o.radius for o in obstacles])  # (k,)
+    a = joints[:-1][:, None, :]  # (n, 1, 2)
     b = joints[1:][:, None, :]
     d = point_segment_distance(centres[None, :, :], a, b) - radii[None, :]  # (n, k)
     return d.min(axis=1)

@@ -3,6 +3,7 @@
 Joint angles are *relative* (each measured from the previous link's direction; the first
 from the x axis), positive counter-clockwise; see docs/MODEL.md for why this convention.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -19,8 +20,10 @@ class PlanarArm:
     def __post_init__(self) -> None:
         if len(self.lengths) < 2:
             raise ValueError(f"PlanarArm.lengths: need at least 2 links, got {len(self.lengths)}")
-        if any(not np.isfinite(l) or l <= 0 for l in self.lengths):
-            raise ValueError(f"PlanarArm.lengths: every length must be finite and > 0, got {self.lengths}")
+        if any(not np.isfinite(x) or x <= 0 for x in self.lengths):
+            raise ValueError(
+                f"PlanarArm.lengths: every length must be finite and > 0, got {self.lengths}"
+            )
 
     @property
     def n(self) -> int:

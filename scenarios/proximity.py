@@ -8,6 +8,7 @@ change of link i's clearance under that direction (so a joint that frees one lin
 pushing another into the obstacle shows a negative Cd for the other), and SCd_j is its
 sum over all links (Eq 11).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -22,11 +23,11 @@ from .kinematics import PlanarArm
 class Proximity:
     """All in metres; i indexes links, j joints (both 0-based)."""
 
-    clearance: np.ndarray      # (n,) d_i
-    danger: np.ndarray         # (n,) bool, d_i <= d_min
-    direction: np.ndarray      # (n,) s_j in {+1, -1}
-    cd: np.ndarray             # (n_links, n_joints) Cd_ij, signed change under s_j
-    scd: np.ndarray            # (n_joints,) SCd_j
+    clearance: np.ndarray  # (n,) d_i
+    danger: np.ndarray  # (n,) bool, d_i <= d_min
+    direction: np.ndarray  # (n,) s_j in {+1, -1}
+    cd: np.ndarray  # (n_links, n_joints) Cd_ij, signed change under s_j
+    scd: np.ndarray  # (n_joints,) SCd_j
 
     @property
     def any_danger(self) -> bool:
@@ -38,7 +39,9 @@ def clearances(arm: PlanarArm, q: np.ndarray, obstacles: tuple[Circle, ...]) -> 
     return link_clearances(arm.joint_positions(q), obstacles)
 
 
-def proximity(arm: PlanarArm, q: np.ndarray, obstacles: tuple[Circle, ...], d_min: float, delta: float) -> Proximity:
+def proximity(
+    arm: PlanarArm, q: np.ndarray, obstacles: tuple[Circle, ...], d_min: float, delta: float
+) -> Proximity:
     """Compute d_i, the danger set and, when any link is in danger, Cd_ij and SCd_j.
 
     ``delta`` is the differential joint motion (rad) tried in each direction.

@@ -17,13 +17,15 @@ solver's answer is not applied. The scenario's ``control.fallback`` says what is
 Either way the step is marked ``fallback`` with the reason, the run never crashes, and the
 solver's answer is never silently used.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from solvers import Solution, Solver, Status, StepQP
+from solvers import Solution, Solver, StepQP
 from solvers.kkt import bound_violation, equality_residual
 
 from .config import Scenario
@@ -37,14 +39,14 @@ class StepRecord:
     """Everything about one control step (SI units; arrays (n,) unless stated)."""
 
     step: int
-    t: float                   # s, time at the start of the step
-    q: np.ndarray              # rad, configuration at the start
-    dq: np.ndarray             # rad, increment applied
-    u: np.ndarray              # applied u (dq / delta)
-    ee: np.ndarray             # (2,) m, end effector at the start
-    desired: np.ndarray        # (2,) m, desired position at the start
-    clearance: np.ndarray      # (n_links,) m
-    danger: np.ndarray         # (n_links,) bool
+    t: float  # s, time at the start of the step
+    q: np.ndarray  # rad, configuration at the start
+    dq: np.ndarray  # rad, increment applied
+    u: np.ndarray  # applied u (dq / delta)
+    ee: np.ndarray  # (2,) m, end effector at the start
+    desired: np.ndarray  # (2,) m, desired position at the start
+    clearance: np.ndarray  # (n_links,) m
+    danger: np.ndarray  # (n_links,) bool
     weighting: Weighting
     qp: StepQP
     solution: Solution
@@ -55,6 +57,20 @@ class StepRecord:
 
 @dataclass(eq=False)
 class Trajectory:
+    """A closed-loop run: the scenario, the solver's name and one record per step.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The scenario that was run.
+    solver_name : str
+        The solver that drove it.
+    steps : list of StepRecord
+        One per control step, in order (SI units).
+    final_q : ndarray, shape (n,), or None
+        Joint angles after the last step (rad).
+    """
+
     scenario: Scenario
     solver_name: str
     steps: list[StepRecord] = field(default_factory=list)
@@ -68,32 +84,63 @@ class Trajectory:
     def solutions(self) -> list[Solution]:
         return [s.solution for s in self.steps]
 
-    def frame(self):
-        """One row per step; columns listed in docs/ARCHITECTURE.md (SI units)."""
+    def frame(self) -> Any:
+        """One row per step, as a ``pandas.DataFrame``.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns listed in docs/ARCHITECTURE.md, SI units (m, rad, s).
+        """
         import pandas as pd
 
         rows = []
         for s in self.steps:
             row: dict = {"step": s.step, "t": s.t}
-            for name, arr in (("q", s.q), ("dq", s.dq), ("u", s.u), ("G", s.weighting.G),
-                              ("uhat", s.weighting.uhat), ("gamma_star", s.weighting.gamma_star),
-                              ("dexterity", s.weighting.dexterity)):
+            for name, arr in (
+                ("q", s.q),
+                ("dq", s.dq),
+                ("u", s.u),
+                ("G", s.weighting.G),
+                ("uhat", s.weighting.uhat),
+                ("gamma_star", s.weighting.gamma_star),
+                ("dexterity", s.weighting.dexterity),
+            ):
                 row.update({f"{name}_{i}": float(v) for i, v in enumerate(arr)})
-            row.update(ee_x=float(s.ee[0]), ee_y=float(s.ee[1]),
-                       des_x=float(s.desired[0]), des_y=float(s.desired[1]),
-                       path_error=float(np.linalg.norm(s.ee - s.desired)))
-            row.update({f"clearance_{l}": float(v) for l, v in enumerate(s.clearance)})
-            row.update({f"danger_{l}": bool(v) for l, v in enumerate(s.danger)})
-            row.update(redundant_joint=s.weighting.redundant_joint, status=s.solution.status.value,
-                       fallback=s.fallback, fallback_reason=s.fallback_reason,
-                       setup_time=s.solution.setup_time, solve_time=s.solution.solve_time,
-                       iterations=np.nan if s.solution.iterations is None else float(s.solution.iterations),
-                       dropped_acceleration=bool(s.dropped_acceleration.any()))
+            row.update(
+                ee_x=float(s.ee[0]),
+                ee_y=float(s.ee[1]),
+                des_x=float(s.desired[0]),
+                des_y=float(s.desired[1]),
+                path_error=float(np.linalg.norm(s.ee - s.desired)),
+            )
+            row.update({f"clearance_{k}": float(v) for k, v in enumerate(s.clearance)})
+            row.update({f"danger_{k}": bool(v) for k, v in enumerate(s.danger)})
+            row.update(
+                redundant_joint=s.weighting.redundant_joint,
+                status=s.solution.status.value,
+                fallback=s.fallback,
+                fallback_reason=s.fallback_reason,
+                setup_time=s.solution.setup_time,
+                solve_time=s.solution.solve_time,
+                iterations=np.nan
+                if s.solution.iterations is None
+                else float(s.solution.iterations),
+                dropped_acceleration=bool(s.dropped_acceleration.any()),
+            )
             rows.append(row)
         return pd.DataFrame(rows)
 
-    def summary(self) -> dict:
-        """Closed-loop figures: path error (m), clearance per link (m), collisions, fallbacks."""
+    def summary(self) -> dict[str, Any]:
+        """Closed-loop figures of the run.
+
+        Returns
+        -------
+        dict
+            ``max_path_error``, ``rms_path_error`` (m), ``min_clearance_per_link`` (list, m),
+            ``min_clearance`` (m), ``collisions`` (steps with any clearance < 0),
+            ``fallbacks`` (steps whose answer was refused), ``steps``.
+        """
         err = np.array([np.linalg.norm(s.ee - s.desired) for s in self.steps])
         if self.final_q is not None:
             sc = self.scenario
@@ -101,10 +148,12 @@ class Trajectory:
             err = np.append(err, np.linalg.norm(end))
         clear = np.array([s.clearance for s in self.steps])
         finite = np.isfinite(clear)
-        per_link = [float(c[f].min()) if f.any() else float("inf") for c, f in zip(clear.T, finite.T)]
+        per_link = [
+            float(c[f].min()) if f.any() else float("inf") for c, f in zip(clear.T, finite.T)
+        ]
         return {
             "max_path_error": float(err.max()),
-            "rms_path_error": float(np.sqrt(np.mean(err ** 2))),
+            "rms_path_error": float(np.sqrt(np.mean(err**2))),
             "min_clearance_per_link": per_link,
             "min_clearance": float(min(per_link)),
             "collisions": int((clear < 0).any(axis=1).sum()),
@@ -128,15 +177,20 @@ def fallback_step(qp: StepQP, kind: str) -> np.ndarray:
     fixed = qp.lb == qp.ub  # lsq_linear wants lb < ub: pin zero-width bounds by hand
     u = np.where(fixed, qp.lb, 0.0)
     if (~fixed).any():
-        res = lsq_linear(M[:, ~fixed], rhs - M[:, fixed] @ qp.lb[fixed], bounds=(qp.lb[~fixed], qp.ub[~fixed]),
-                         method="bvls", tol=1e-12)
+        res = lsq_linear(
+            M[:, ~fixed],
+            rhs - M[:, fixed] @ qp.lb[fixed],
+            bounds=(qp.lb[~fixed], qp.ub[~fixed]),
+            method="bvls",
+            tol=1e-12,
+        )
         u[~fixed] = res.x
     return np.clip(u, qp.lb, qp.ub)
 
 
 def _accept(sc: Scenario, qp: StepQP, sol: Solution) -> str:
     """Empty string if the answer may be applied, else why not."""
-    if not sol.ok:
+    if not sol.ok or sol.u is None:
         return f"solver status {sol.status.value}"
     tol = sc.control.accept_tolerance
     eq, bv = equality_residual(qp, sol.u), bound_violation(qp, sol.u)
@@ -162,7 +216,22 @@ def desired_displacement(sc: Scenario, t: float, ee: np.ndarray) -> np.ndarray:
 
 
 def simulate(sc: Scenario, solver: Solver) -> Trajectory:
-    """Run the scenario's closed loop with ``solver`` (called once per step, never reset)."""
+    """Run the scenario's closed loop with ``solver``.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario (``scenarios.load``).
+    solver : solvers.Solver
+        Already made; its ``solve`` is called once per step, in order, and never reset, so
+        the solver keeps its set-up and warm start between steps.
+
+    Returns
+    -------
+    Trajectory
+        One ``StepRecord`` per control step (SI units), with every step's QP and answer;
+        a refused answer is replaced by the scenario's fallback and marked (module docstring).
+    """
     arm, ctl = sc.arm, sc.control
     q = sc.q0.astype(float).copy()
     dq_prev = np.zeros(arm.n)
@@ -178,11 +247,27 @@ def simulate(sc: Scenario, solver: Solver) -> Trajectory:
         qp = StepQP(G=w.G, uhat=w.uhat, A=rows.A, b=rows.b, lb=bounds.lb, ub=bounds.ub)
         sol = solver.solve(qp)
         reason = _accept(sc, qp, sol)
-        u = sol.u if not reason else fallback_step(qp, ctl.fallback)
-        dq = u * ctl.delta
-        traj.steps.append(StepRecord(k, t, q.copy(), dq, np.array(u, dtype=float), ee, sc.path.at(t),
-                                     prox.clearance, prox.danger, w, qp, sol, bool(reason), reason,
-                                     bounds.dropped_acceleration))
+        u = fallback_step(qp, ctl.fallback) if reason or sol.u is None else sol.u
+        dq: np.ndarray = u * ctl.delta
+        traj.steps.append(
+            StepRecord(
+                k,
+                t,
+                q.copy(),
+                dq,
+                np.array(u, dtype=float),
+                ee,
+                sc.path.at(t),
+                prox.clearance,
+                prox.danger,
+                w,
+                qp,
+                sol,
+                bool(reason),
+                reason,
+                bounds.dropped_acceleration,
+            )
+        )
         q = q + dq
         dq_prev = dq
     traj.final_q = q

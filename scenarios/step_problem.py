@@ -16,6 +16,7 @@ of about 1e-3; in mm they are about 7 and the same residual allows about 1e-7.
 Bounds (Eq 6) intersect three boxes on the joint increment: joint limits, maximum
 velocity (|dq| <= v_max dt) and maximum acceleration (|dq - dq_prev| <= a_max dt^2).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -37,12 +38,14 @@ class Limits:
 
 @dataclass(frozen=True, eq=False)
 class StepBounds:
-    lb: np.ndarray             # (n,) on u
+    lb: np.ndarray  # (n,) on u
     ub: np.ndarray
     dropped_acceleration: np.ndarray  # (n,) bool: acceleration box conflicted and was dropped
 
 
-def step_bounds(q: np.ndarray, dq_prev: np.ndarray, limits: Limits, dt: float, delta: float) -> StepBounds:
+def step_bounds(
+    q: np.ndarray, dq_prev: np.ndarray, limits: Limits, dt: float, delta: float
+) -> StepBounds:
     """Bounds on u for this step (see module docstring), in units of delta.
 
     If the acceleration box does not meet the joint-limit and velocity boxes for some joint
@@ -66,15 +69,21 @@ def step_bounds(q: np.ndarray, dq_prev: np.ndarray, limits: Limits, dt: float, d
 
 @dataclass(frozen=True, eq=False)
 class TrackingRows:
-    A: np.ndarray              # (2, n), in row_unit
-    b: np.ndarray              # (2,), in row_unit
-    tangential: np.ndarray     # (n,) Z_i . t (m)
-    orthogonal: np.ndarray     # (n,) Z_i . n (m)
-    direction: np.ndarray      # (2,) unit t
+    A: np.ndarray  # (2, n), in row_unit
+    b: np.ndarray  # (2,), in row_unit
+    tangential: np.ndarray  # (n,) Z_i . t (m)
+    orthogonal: np.ndarray  # (n,) Z_i . n (m)
+    direction: np.ndarray  # (2,) unit t
 
 
-def tracking_rows(arm: PlanarArm, q: np.ndarray, v_d: np.ndarray, delta: float,
-                  fallback_direction: np.ndarray, row_unit: float = 1e-3) -> TrackingRows:
+def tracking_rows(
+    arm: PlanarArm,
+    q: np.ndarray,
+    v_d: np.ndarray,
+    delta: float,
+    fallback_direction: np.ndarray,
+    row_unit: float = 1e-3,
+) -> TrackingRows:
     """Eqs (1)-(2) for desired displacement ``v_d`` (m, (2,)) at configuration q.
 
     A and b are in units of ``row_unit`` (m); ``tangential`` / ``orthogonal`` stay in m.

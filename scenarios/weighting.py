@@ -9,6 +9,7 @@ targets uhat of the per-step QP. Three policies (a scenario names one):
   more capable joint is pulled *harder* towards uhat_j (docs/MODEL.md, gap 6);
 - ``dexterity_only``: never avoids (the weighting of the authors' earlier paper [10]).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -24,10 +25,10 @@ POLICIES = ("paper_literal", "inverted_eq13", "dexterity_only")
 @dataclass(frozen=True, eq=False)
 class WeightingSettings:
     policy: str
-    d_min: float               # m, distance margin (the paper's d_ob = 40 mm)
-    G_min: float               # Eq (13)
-    Y_max: float               # Eq (13)
-    dexterity_floor: float     # G of a joint whose motion is purely tangential (Q = 0)
+    d_min: float  # m, distance margin (the paper's d_ob = 40 mm)
+    G_min: float  # Eq (13)
+    Y_max: float  # Eq (13)
+    dexterity_floor: float  # G of a joint whose motion is purely tangential (Q = 0)
     rules: FuzzyRules
     zero_change: float = 1e-12  # m: |Cd'| at or below this means "cannot affect the link"
 
@@ -38,12 +39,12 @@ class Weighting:
 
     G: np.ndarray
     uhat: np.ndarray
-    dexterity: np.ndarray      # (n,) Q_i = |V_ei| / |V_ci| (inf when V_ci = 0)
-    cd_norm: np.ndarray        # (n_links, n) Cd_ij / max |Cd'| (NaN off the danger set)
-    scd_norm: np.ndarray       # (n,) SCd_j / max |SCd|
-    gamma: np.ndarray          # (n_links, n) gamma_ij for links in danger (NaN elsewhere)
-    gamma_star: np.ndarray     # (n,) Eq (12); NaN for joints that cannot help
-    redundant_joint: int       # -1 when no link is in danger or no joint can help
+    dexterity: np.ndarray  # (n,) Q_i = |V_ei| / |V_ci| (inf when V_ci = 0)
+    cd_norm: np.ndarray  # (n_links, n) Cd_ij / max |Cd'| (NaN off the danger set)
+    scd_norm: np.ndarray  # (n,) SCd_j / max |SCd|
+    gamma: np.ndarray  # (n_links, n) gamma_ij for links in danger (NaN elsewhere)
+    gamma_star: np.ndarray  # (n,) Eq (12); NaN for joints that cannot help
+    redundant_joint: int  # -1 when no link is in danger or no joint can help
 
 
 def dexterity(tangential: np.ndarray, orthogonal: np.ndarray) -> np.ndarray:
@@ -71,8 +72,14 @@ def eq13(gamma_star: float, G_min: float, Y_max: float) -> float:
     return (G_min - 1.0) / Y_max * min(gamma_star, Y_max) + 1.0
 
 
-def weigh(prox: Proximity, tangential: np.ndarray, orthogonal: np.ndarray,
-          lb: np.ndarray, ub: np.ndarray, s: WeightingSettings) -> Weighting:
+def weigh(
+    prox: Proximity,
+    tangential: np.ndarray,
+    orthogonal: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    s: WeightingSettings,
+) -> Weighting:
     """Steps 1-5 of section 3 for one control step. lb, ub: the step's bounds on u."""
     n = tangential.shape[0]
     Q = dexterity(tangential, orthogonal)
@@ -80,17 +87,19 @@ def weigh(prox: Proximity, tangential: np.ndarray, orthogonal: np.ndarray,
     uhat = np.zeros(n)
     nan_links = np.full((prox.cd.shape[0], n), np.nan)
     if s.policy == "dexterity_only" or not prox.any_danger:
-        return Weighting(G, uhat, Q, nan_links, np.zeros(n), nan_links.copy(), np.full(n, np.nan), -1)
-    cd_danger = prox.cd[prox.danger]                             # (S, n) Cd'_ij
+        return Weighting(
+            G, uhat, Q, nan_links, np.zeros(n), nan_links.copy(), np.full(n, np.nan), -1
+        )
+    cd_danger = prox.cd[prox.danger]  # (S, n) Cd'_ij
     scale = np.abs(cd_danger).max()
     cd_norm = cd_danger / scale if scale > 0 else np.zeros_like(cd_danger)
     scd_scale = np.abs(prox.scd).max()
     scd_norm = prox.scd / scd_scale if scd_scale > 0 else np.zeros(n)
     gamma = s.rules.infer(cd_norm, np.broadcast_to(scd_norm, cd_norm.shape))
-    cannot = np.abs(cd_danger) <= s.zero_change                  # step 2: joint cannot move link
+    cannot = np.abs(cd_danger) <= s.zero_change  # step 2: joint cannot move link
     gamma = np.where(cannot, 0.0, gamma)
     eligible = ~cannot.all(axis=0)
-    gamma_star = np.where(eligible, gamma.mean(axis=0), np.nan)   # Eq (12)
+    gamma_star = np.where(eligible, gamma.mean(axis=0), np.nan)  # Eq (12)
     cd_full, gamma_full = nan_links.copy(), nan_links.copy()
     cd_full[prox.danger], gamma_full[prox.danger] = cd_norm, gamma
     if not eligible.any():

@@ -2,24 +2,36 @@
 
     import solvers
     solvers.available()                      # usable here
+    solvers.names(family="network")          # by family: "exact", "library", "network"
     s = solvers.make("osqp", profile="mid")  # keeps set-up / warm start between steps
     sol = s.solve(qp)                        # qp: solvers.StepQP -> solvers.Solution
     solvers.solve(qp, "reference")           # one-shot
 
-Adapter modules register themselves on import; one whose library is missing registers
-its names as unavailable with the reason (``solvers.unavailable()``).
+The core (problem, solution, base, registry, profiles, kkt) and the exact ``reference``
+are at the top; ``solvers.adapters`` holds the library adapters and ``solvers.networks``
+the neural networks; ``solvers.problems`` the seeded sample problems. Importing the
+package registers every solver; a plugin that fails its probe here is registered as
+unavailable with the reason (``solvers.unavailable()``).
 """
+
 from __future__ import annotations
 
-import importlib
-
-from .base import Solver
+from . import (  # noqa: F401  (register the library adapters and the networks)
+    adapters,
+    networks,
+    reference,  # noqa: F401  (registers "reference")
+)
+from .base import FAMILIES, Solver
+from .errors import ArmBenchError, SolverError
 from .problem import StepQP
-from .profiles import Profile, ProfileError, get as get_profile, profiles
+from .profiles import Profile, ProfileError, profiles
+from .profiles import get as get_profile
 from .registry import (
     UnknownSolverError,
     available,
+    family_of,
     make,
+    names,
     register,
     register_unavailable,
     solve,
@@ -29,28 +41,27 @@ from .registry import (
 )
 from .solution import Solution, Status
 
-# Adapter modules, imported in this order; each registers what it can run.
-_ADAPTER_MODULES = (
-    "reference",
-    "osqp_solver",
-    "casadi_solver",
-    "cvxpy_solver",
-    "qpsolvers_solver",
-    "lagrangian",
-    "lagrangian_mdmm",
-    "projection_network",
-)
-
-for _mod in _ADAPTER_MODULES:
-    try:
-        importlib.import_module(f"{__name__}.{_mod}")
-    except ModuleNotFoundError as _exc:
-        if _exc.name == f"{__name__}.{_mod}":
-            continue  # adapter not written yet / removed
-        register_unavailable(_mod, f"import failed: {_exc}")
-
 __all__ = [
-    "Profile", "ProfileError", "Solution", "Solver", "Status", "StepQP", "UnknownSolverError",
-    "available", "get_profile", "make", "profiles", "register", "register_unavailable",
-    "solve", "solver_class", "unavailable", "unregister",
+    "FAMILIES",
+    "ArmBenchError",
+    "Profile",
+    "ProfileError",
+    "Solution",
+    "Solver",
+    "SolverError",
+    "Status",
+    "StepQP",
+    "UnknownSolverError",
+    "available",
+    "family_of",
+    "get_profile",
+    "make",
+    "names",
+    "profiles",
+    "register",
+    "register_unavailable",
+    "solve",
+    "solver_class",
+    "unavailable",
+    "unregister",
 ]

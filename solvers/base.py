@@ -5,27 +5,72 @@ order, and may keep state between calls (set-up, factorisations, warm start); ``
 forgets it. Subclasses implement ``_solve`` and, if they keep state, ``_reset``.
 ``solve`` never raises on a numerical failure: any exception from the library becomes a
 ``Solution`` with status ``error`` and the message in ``info``.
+
+Every solver belongs to one family (``Solver.family``): ``"exact"`` (the reference, the
+yardstick), ``"library"`` (the adapters in ``solvers.adapters``) or ``"network"`` (the
+neural networks in ``solvers.networks``).
 """
+
 from __future__ import annotations
 
 import time
 from abc import ABC, abstractmethod
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from .problem import StepQP
 from .solution import Solution, Status
+
+if TYPE_CHECKING:
+    from .adapters.base import BareLoop
+
+#: the solver families, in the order reports list them
+FAMILIES = ("exact", "library", "network")
 
 clock = time.perf_counter  # one clock for every adapter's timings
 
 
 class Solver(ABC):
-    """Base class. Class attributes describe the solver for ``bench list`` and reports."""
+    """One solver of the per-step QP, kept between steps (set-up, warm start).
+
+    Build one with ``solvers.make(name, profile)``; call ``solve`` once per step, in
+    order. The class attributes describe the solver for ``bench list`` and reports.
+
+    Parameters
+    ----------
+    profile : str
+        Tolerance profile (``profiles.toml``): ``"default"`` (the solver's own settings),
+        ``"low"``, ``"mid"`` or ``"high"``.
+    **settings
+        The solver's own parameters; they override the profile's.
+
+    Attributes
+    ----------
+    name : str
+        Registered name, e.g. ``"osqp"``.
+    family : str
+        ``"exact"``, ``"library"`` or ``"network"`` (declared by each family's base).
+    packages : tuple of str
+        Distribution names whose versions the results record.
+    how : str
+        One line: how it is set up, updated and warm-started.
+    bare_loop : type[BareLoop] or None
+        Library adapters: the loop making the same library calls without the adapter
+        (``bench.experiments.overhead``); None for the other families.
+    profile : str
+        The profile it was built with.
+    settings : dict
+        The effective settings (the profile's, then the overrides).
+    """
 
     name: ClassVar[str] = ""
+    #: "exact", "library" or "network"; set by each family's base class
+    family: ClassVar[str]
     #: distribution names whose versions the results record
     packages: ClassVar[tuple[str, ...]] = ()
     #: one line: how it is set up, updated and warm-started
     how: ClassVar[str] = ""
+    #: library adapters: the overhead study's bare loop; None for exact and network solvers
+    bare_loop: ClassVar[type[BareLoop] | None] = None
 
     def __init__(self, profile: str = "default", **settings: Any) -> None:
         from .profiles import settings_for
@@ -42,6 +87,26 @@ class Solver(ABC):
         pass
 
     def solve(self, qp: StepQP) -> Solution:
+        """Solve one step's QP, using (and updating) what was kept from earlier steps.
+
+        Parameters
+        ----------
+        qp : StepQP
+            The step's problem: n variables (dimensionless), m equality rows.
+
+        Returns
+        -------
+        Solution
+            The status, ``u`` (shape (n,), dimensionless; None unless the status carries
+            a solution), iterations, ``setup_time`` / ``solve_time`` (seconds, around the
+            library's own calls only) and solver-specific ``info``. A library failure is
+            returned as status ``error`` (message in ``info["exception"]``), never raised.
+
+        Raises
+        ------
+        TypeError
+            If ``qp`` is not a ``StepQP``.
+        """
         if not isinstance(qp, StepQP):
             raise TypeError(f"{self.name}.solve: expected a StepQP, got {type(qp).__name__}")
         try:
@@ -55,4 +120,7 @@ class Solver(ABC):
         """Solve one step. Time only the library's own calls."""
 
     def __repr__(self) -> str:
-        return f"{type(self).__name__}(name={self.name!r}, profile={self.profile!r}, settings={self.settings!r})"
+        return (
+            f"{type(self).__name__}(name={self.name!r}, profile={self.profile!r}, "
+            f"settings={self.settings!r})"
+        )

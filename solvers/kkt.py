@@ -5,6 +5,7 @@ word; it recomputes these. The multipliers are estimated from ``u`` (least squar
 the stationarity rows of the variables that are off their bounds), so the check needs
 nothing from the solver but its vector.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -18,10 +19,10 @@ from .problem import StepQP
 class Residuals:
     """Absolute residuals of a candidate ``u`` (units of u, or of the cost gradient)."""
 
-    equality: float        # max |A u - b|
-    bound: float           # max violation of lb <= u <= ub (0 when inside)
-    stationarity: float    # max |2G(u - uhat) + A^T lam + mu| with sign-feasible mu
-    active_tol: float      # distance to a bound under which it was treated as active
+    equality: float  # max |A u - b|
+    bound: float  # max violation of lb <= u <= ub (0 when inside)
+    stationarity: float  # max |2G(u - uhat) + A^T lam + mu| with sign-feasible mu
+    active_tol: float  # distance to a bound under which it was treated as active
 
     @property
     def primal(self) -> float:
@@ -61,7 +62,7 @@ def residuals(qp: StepQP, u: np.ndarray, active_tol: float = 1e-9) -> Residuals:
     stat[both] = 0.0
     up = at_ub & ~both
     lo = at_lb & ~both
-    stat[up] = np.maximum(r[up], 0.0)   # r <= 0 needed at an upper bound
+    stat[up] = np.maximum(r[up], 0.0)  # r <= 0 needed at an upper bound
     stat[lo] = np.maximum(-r[lo], 0.0)  # r >= 0 needed at a lower bound
     return Residuals(
         equality=equality_residual(qp, u),

@@ -8,6 +8,7 @@
 ub are (n,); A is (m, n); b is (m,).  The cost in the standard form
 ``1/2 u^T P u + q^T u`` is ``P = 2 diag(G)``, ``q = -2 G * uhat`` (constant dropped).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass

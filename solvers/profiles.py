@@ -1,4 +1,5 @@
 """Tolerance profiles, loaded from ``profiles.toml`` beside this file and validated."""
+
 from __future__ import annotations
 
 import math
@@ -8,10 +9,12 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+from .errors import SolverError
+
 PROFILES_FILE = Path(__file__).with_name("profiles.toml")
 
 
-class ProfileError(ValueError):
+class ProfileError(SolverError, ValueError):
     """A malformed profiles file or an unknown profile name."""
 
 
@@ -23,19 +26,25 @@ class Profile:
 
 
 @lru_cache(maxsize=None)
-def _load(path: Path = PROFILES_FILE) -> tuple[dict[str, Profile], dict[str, dict[str, dict[str, Any]]]]:
+def _load(
+    path: Path = PROFILES_FILE,
+) -> tuple[dict[str, Profile], dict[str, dict[str, dict[str, Any]]]]:
     try:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ProfileError(f"{path}: not valid TOML: {exc}") from exc
     unknown = set(data) - {"profiles", "solver"}
     if unknown:
-        raise ProfileError(f"{path}: unknown top-level key(s) {sorted(unknown)}; valid: profiles, solver")
+        raise ProfileError(
+            f"{path}: unknown top-level key(s) {sorted(unknown)}; valid: profiles, solver"
+        )
     profiles: dict[str, Profile] = {}
     for name, entry in data.get("profiles", {}).items():
         tol = entry.get("tolerance")
         if not isinstance(tol, (int, float)) or not math.isfinite(tol) or tol <= 0:
-            raise ProfileError(f"{path}: profiles.{name}.tolerance must be a positive number, got {tol!r}")
+            raise ProfileError(
+                f"{path}: profiles.{name}.tolerance must be a positive number, got {tol!r}"
+            )
         extra = set(entry) - {"tolerance", "description"}
         if extra:
             raise ProfileError(f"{path}: profiles.{name}: unknown key(s) {sorted(extra)}")
@@ -47,10 +56,14 @@ def _load(path: Path = PROFILES_FILE) -> tuple[dict[str, Profile], dict[str, dic
         for pname, params in by_profile.items():
             if pname not in profiles:
                 raise ProfileError(
-                    f"{path}: solver.{solver}.{pname}: unknown profile {pname!r}; valid: {sorted(profiles)}"
+                    f"{path}: solver.{solver}.{pname}: unknown profile {pname!r}; valid: "
+                    f"{sorted(profiles)}"
                 )
             if pname == "default" and params:
-                raise ProfileError(f"{path}: solver.{solver}.default must be empty (default means the solver's own)")
+                raise ProfileError(
+                    f"{path}: solver.{solver}.default must be empty (default means the solver's "
+                    "own)"
+                )
         solver_settings[solver] = by_profile
     return profiles, solver_settings
 
@@ -58,6 +71,12 @@ def _load(path: Path = PROFILES_FILE) -> tuple[dict[str, Profile], dict[str, dic
 def profiles() -> dict[str, Profile]:
     """Every profile by name."""
     return dict(_load()[0])
+
+
+def solver_settings() -> dict[str, dict[str, dict[str, Any]]]:
+    """Every solver's parameters by profile, as ``profiles.toml`` gives them
+    (solver -> profile -> parameters; ``default`` is always empty)."""
+    return {k: {p: dict(v) for p, v in by.items()} for k, by in _load()[1].items()}
 
 
 def get(name: str) -> Profile:

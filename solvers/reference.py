@@ -9,6 +9,7 @@ when no candidate is feasible. Beyond that size it takes the active set from a q
 solve (Goldfarb-Idnani, a dual active-set method), re-solves on it exactly and accepts it
 only if the KKT conditions hold to ``kkt_tol``; otherwise it reports an error.
 """
+
 from __future__ import annotations
 
 import itertools
@@ -23,7 +24,9 @@ from .registry import register
 from .solution import Solution, Status
 
 
-def solve_on_active_set(qp: StepQP, fixed: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, float]:
+def solve_on_active_set(
+    qp: StepQP, fixed: np.ndarray, values: np.ndarray
+) -> tuple[np.ndarray, float]:
     """Minimise the cost with ``u[fixed] = values`` and ``A u = b``, ignoring other bounds.
 
     Returns (u, equality residual). With diagonal G, substituting
@@ -72,22 +75,26 @@ def enumerate_active_sets(qp: StepQP, feas_tol: float) -> tuple[np.ndarray | Non
     """
     S = _state_table(qp.n)
     zero_width = qp.lb == qp.ub
-    keep = ~((S == 1) & ~np.isfinite(qp.lb)).any(axis=1) & ~((S == 2) & ~np.isfinite(qp.ub)).any(axis=1)
-    keep &= ~((S != 1) & zero_width).any(axis=1)   # a zero-width bound is always fixed (state 1)
+    keep = ~((S == 1) & ~np.isfinite(qp.lb)).any(axis=1) & ~((S == 2) & ~np.isfinite(qp.ub)).any(
+        axis=1
+    )
+    keep &= ~((S != 1) & zero_width).any(axis=1)  # a zero-width bound is always fixed (state 1)
     S = S[keep]
     fixed = S > 0
-    values = np.where(fixed, np.where(S == 1, qp.lb, qp.ub), 0.0)          # (K, n)
+    values = np.where(fixed, np.where(S == 1, qp.lb, qp.ub), 0.0)  # (K, n)
     u = np.where(fixed, values, qp.uhat)
     if qp.m:
         d = 1.0 / np.sqrt(qp.G)
-        r = qp.b - u @ qp.A.T                                               # (K, m)
-        M = qp.A[None, :, :] * np.where(fixed, 0.0, d)[:, None, :]          # (K, m, n): A_f D
+        r = qp.b - u @ qp.A.T  # (K, m)
+        M = qp.A[None, :, :] * np.where(fixed, 0.0, d)[:, None, :]  # (K, m, n): A_f D
         y = np.einsum("knm,km->kn", np.linalg.pinv(M), r)
         u = np.where(fixed, values, qp.uhat + d * y)
         eq = np.abs(u @ qp.A.T - qp.b).max(axis=1)
     else:
         eq = np.zeros(len(S))
-    ok = (eq <= feas_tol) & (u >= qp.lb - feas_tol).all(axis=1) & (u <= qp.ub + feas_tol).all(axis=1)
+    ok = (
+        (eq <= feas_tol) & (u >= qp.lb - feas_tol).all(axis=1) & (u <= qp.ub + feas_tol).all(axis=1)
+    )
     info = {"method": "enumeration", "active_sets_tried": int(len(S))}
     if not ok.any():
         return None, info
@@ -101,8 +108,12 @@ class ReferenceSolver(Solver):
     """Exact (enumeration) or verified (quadprog + KKT check) answer; see module docstring."""
 
     name = "reference"
+    family = "exact"
     packages = ("numpy",)
-    how = "no state: active-set enumeration (3^n sets) for n <= 8, else quadprog's active set re-solved exactly and KKT-verified"
+    how = (
+        "no state: active-set enumeration (3^n sets) for n <= 8, else quadprog's active set "
+        "re-solved exactly and KKT-verified"
+    )
 
     def _solve(self, qp: StepQP) -> Solution:
         enumerate_up_to = int(self.settings.get("enumerate_up_to", 8))
@@ -120,12 +131,22 @@ class ReferenceSolver(Solver):
             if u is None:
                 return Solution(info.pop("status"), solve_time=elapsed, info=info)
         res = residuals(qp, u, active_tol=max(feas_tol, 1e-12))
-        info["kkt"] = {"equality": res.equality, "bound": res.bound, "stationarity": res.stationarity}
+        info["kkt"] = {
+            "equality": res.equality,
+            "bound": res.bound,
+            "stationarity": res.stationarity,
+        }
         scale = _scale(qp) * max(1.0, float(np.max(qp.G)))
         if res.primal > kkt_tol * _scale(qp) or res.stationarity > kkt_tol * scale:
             info["reason"] = "KKT check failed"
             return Solution(Status.ERROR, solve_time=elapsed, info=info)
-        return Solution(Status.OPTIMAL, u=u, solve_time=elapsed, iterations=info.get("active_sets_tried"), info=info)
+        return Solution(
+            Status.OPTIMAL,
+            u=u,
+            solve_time=elapsed,
+            iterations=info.get("active_sets_tried"),
+            info=info,
+        )
 
     def _verified(self, qp: StepQP, feas_tol: float) -> tuple[np.ndarray | None, dict]:
         import quadprog  # dense dual active-set, exact up to rounding on small problems
@@ -137,14 +158,19 @@ class ReferenceSolver(Solver):
         try:
             x = quadprog.solve_qp(np.diag(2.0 * qp.G), 2.0 * qp.G * qp.uhat, C, d, meq=qp.m)[0]
         except ValueError as exc:
-            status = Status.INFEASIBLE if "constraints are inconsistent" in str(exc) else Status.ERROR
+            status = (
+                Status.INFEASIBLE if "constraints are inconsistent" in str(exc) else Status.ERROR
+            )
             return None, {"method": "quadprog+kkt", "status": status, "exception": str(exc)}
         tol = 1e-8 * _scale(qp)
         at_lb = fin_lb & (x <= qp.lb + tol)
         at_ub = fin_ub & (x >= qp.ub - tol) & ~at_lb
         fixed = at_lb | at_ub
         u, eq = solve_on_active_set(qp, fixed, np.where(at_lb, qp.lb, qp.ub)[fixed])
-        return np.clip(u, qp.lb, qp.ub), {"method": "quadprog+kkt", "active_set": (at_lb * 1 + at_ub * 2).tolist()}
+        return np.clip(u, qp.lb, qp.ub), {
+            "method": "quadprog+kkt",
+            "active_set": (at_lb * 1 + at_ub * 2).tolist(),
+        }
 
 
 register(ReferenceSolver)

@@ -1,9 +1,11 @@
 """Which solvers exist, which are usable here, and how to build one by name."""
+
 from __future__ import annotations
 
 from typing import Any, Callable
 
-from .base import Solver
+from .base import FAMILIES, Solver
+from .errors import SolverError
 from .problem import StepQP
 from .solution import Solution
 
@@ -14,15 +16,38 @@ _CLASSES: dict[str, type[Solver]] = {}
 _UNAVAILABLE: dict[str, str] = {}
 
 
-class UnknownSolverError(ValueError):
+class UnknownSolverError(SolverError, ValueError):
     """A solver name that is not registered, or registered but not usable here."""
 
 
 def register(cls: type[Solver], name: str | None = None, **fixed: Any) -> type[Solver]:
-    """Register a solver class (optionally under another name, with fixed settings)."""
+    """Register a solver class so that ``make`` can build it by name.
+
+    Parameters
+    ----------
+    cls : type[Solver]
+        The class; its ``family``, if declared, must be one of ``FAMILIES``.
+    name : str, optional
+        Register under this name instead of ``cls.name``.
+    **fixed
+        Settings every instance built under this name gets.
+
+    Returns
+    -------
+    type[Solver]
+        ``cls`` (so that it can be used as a decorator).
+
+    Raises
+    ------
+    ValueError
+        If the class has no name, an unknown family, or the name is taken.
+    """
     key = name or cls.name
     if not key:
         raise ValueError(f"{cls.__name__} has no name")
+    family = getattr(cls, "family", None)
+    if family is not None and family not in FAMILIES:
+        raise ValueError(f"{cls.__name__}: family {family!r} is not one of {FAMILIES}")
     if key in _FACTORIES:
         raise ValueError(f"solver {key!r} registered twice")
     _FACTORIES[key] = (lambda **kw: cls(**fixed, **kw)) if fixed else cls
@@ -45,18 +70,73 @@ def register_unavailable(name: str, reason: str) -> None:
 
 
 def available() -> list[str]:
-    """Names of the solvers usable on this machine, sorted."""
+    """The solvers usable on this machine.
+
+    Returns
+    -------
+    list of str
+        Registered names, sorted.
+    """
     return sorted(_FACTORIES)
 
 
 def unavailable() -> dict[str, str]:
-    """Known solvers that cannot run here, with the reason for each."""
+    """Known solvers that cannot run here, and why.
+
+    Returns
+    -------
+    dict of str to str
+        Name -> reason (e.g. a plugin missing from this CasADi build), sorted by name.
+    """
     return dict(sorted(_UNAVAILABLE.items()))
 
 
 def solver_class(name: str) -> type[Solver]:
+    """The class registered as ``name`` (for its metadata: family, packages, how, bare_loop).
+
+    Raises
+    ------
+    UnknownSolverError
+        If ``name`` is not registered here.
+    """
     _check(name)
     return _CLASSES[name]
+
+
+def family_of(name: str) -> str | None:
+    """The family of solver ``name``: ``"exact"``, ``"library"`` or ``"network"``
+    (None for a class that declares none, such as a test's fake).
+
+    Raises
+    ------
+    UnknownSolverError
+        If ``name`` is not registered here.
+    """
+    return getattr(solver_class(name), "family", None)
+
+
+def names(family: str | None = None) -> list[str]:
+    """Registered solver names, sorted; only those of ``family`` if given.
+
+    Parameters
+    ----------
+    family : str, optional
+        ``"exact"``, ``"library"`` or ``"network"``.
+
+    Returns
+    -------
+    list of str
+
+    Raises
+    ------
+    ValueError
+        If ``family`` is not one of ``FAMILIES``.
+    """
+    if family is None:
+        return available()
+    if family not in FAMILIES:
+        raise ValueError(f"unknown solver family {family!r}; valid: {', '.join(FAMILIES)}")
+    return [n for n in available() if getattr(_CLASSES[n], "family", None) == family]
 
 
 def _check(name: str) -> None:
@@ -68,11 +148,49 @@ def _check(name: str) -> None:
 
 
 def make(name: str, profile: str = "default", **settings: Any) -> Solver:
-    """Build solver ``name`` with tolerance ``profile``; ``settings`` override the profile's."""
+    """Build solver ``name`` with tolerance ``profile``.
+
+    Parameters
+    ----------
+    name : str
+        A name from ``available()``.
+    profile : str
+        Tolerance profile: ``"default"``, ``"low"``, ``"mid"`` or ``"high"``.
+    **settings
+        The solver's own parameters; they override the profile's.
+
+    Returns
+    -------
+    Solver
+        A fresh solver, to be fed the steps in order.
+
+    Raises
+    ------
+    UnknownSolverError
+        If ``name`` is unknown or unavailable here.
+    ProfileError
+        If ``profile`` is unknown.
+    ValueError
+        If a setting is unknown or invalid for this solver.
+    """
     _check(name)
     return _FACTORIES[name](profile=profile, **settings)
 
 
 def solve(qp: StepQP, name: str, profile: str = "default", **settings: Any) -> Solution:
-    """One-shot form: build, solve once, discard."""
+    """One-shot form of ``make(name, profile, **settings).solve(qp)``: build, solve, discard.
+
+    Parameters
+    ----------
+    qp : StepQP
+        The problem (n variables, m equality rows).
+    name, profile, **settings
+        As for ``make``.
+
+    Returns
+    -------
+    Solution
+        As ``Solver.solve`` returns it: status, ``u`` of shape (n,) or None, times in
+        seconds, ``info``.
+    """
     return make(name, profile, **settings).solve(qp)

@@ -1,4 +1,5 @@
 """What every solver returns: a ``Solution`` with a status from a small fixed vocabulary."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -11,12 +12,12 @@ import numpy as np
 class Status(str, Enum):
     """Outcome of one solve. Only ``OPTIMAL`` and ``INACCURATE`` carry a vector ``u``."""
 
-    OPTIMAL = "optimal"          # the solver's own criterion was met
-    INACCURATE = "inaccurate"    # the solver returned a vector but says it is not fully converged
-    INFEASIBLE = "infeasible"    # the solver proved (or claims) the problem infeasible
-    MAX_ITER = "max_iter"        # iteration cap hit without convergence
-    TIME_LIMIT = "time_limit"    # time cap hit
-    ERROR = "error"              # exception, crash, NaN output, or an unrecognised status
+    OPTIMAL = "optimal"  # the solver's own criterion was met
+    INACCURATE = "inaccurate"  # the solver returned a vector but says it is not fully converged
+    INFEASIBLE = "infeasible"  # the solver proved (or claims) the problem infeasible
+    MAX_ITER = "max_iter"  # iteration cap hit without convergence
+    TIME_LIMIT = "time_limit"  # time cap hit
+    ERROR = "error"  # exception, crash, NaN output, or an unrecognised status
 
     @property
     def has_solution(self) -> bool:
@@ -43,7 +44,9 @@ class Solution:
         self.status = Status(self.status)
         if self.u is not None:
             self.u = np.asarray(self.u, dtype=float).copy()
-            if not np.isfinite(self.u).all():  # (ndarray.all: a third of np.all's cost on 3-vectors)
+            if not np.isfinite(
+                self.u
+            ).all():  # (ndarray.all: a third of np.all's cost on 3-vectors)
                 # A non-finite vector is never a solution, whatever the solver said.
                 self.info.setdefault("raw_status_before_nan_check", self.status.value)
                 self.status = Status.ERROR

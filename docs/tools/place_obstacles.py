@@ -21,6 +21,7 @@ of fixed radius (50 mm) from the paper's narrative, in two stages:
 
 No solver under test is involved. Run: python docs/tools/place_obstacles.py
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -31,29 +32,35 @@ import scenarios
 import solvers
 from scenarios.geometry import Circle, point_segment_distance
 
-RADIUS = 0.05   # m, fixed: the paper gives no size
-D_MIN = 0.04    # m, the paper's d_ob
-GRID_10MM = np.stack(np.meshgrid(np.arange(-0.2, 0.8, 0.01), np.arange(0.0, 0.6, 0.01)), -1).reshape(-1, 2)
-GRID = np.stack(np.meshgrid(np.arange(-0.2, 0.8, 0.005), np.arange(0.0, 0.6, 0.005)), -1).reshape(-1, 2)
+RADIUS = 0.05  # m, fixed: the paper gives no size
+D_MIN = 0.04  # m, the paper's d_ob
+GRID_10MM = np.stack(
+    np.meshgrid(np.arange(-0.2, 0.8, 0.01), np.arange(0.0, 0.6, 0.01)), -1
+).reshape(-1, 2)
+GRID = np.stack(np.meshgrid(np.arange(-0.2, 0.8, 0.005), np.arange(0.0, 0.6, 0.005)), -1).reshape(
+    -1, 2
+)
 
 
 def run(name: str, centre=None):
     sc = scenarios.load(name)
     if centre is not None:
-        sc = dataclasses.replace(sc, obstacles=(Circle((float(centre[0]), float(centre[1])), RADIUS),))
+        sc = dataclasses.replace(
+            sc, obstacles=(Circle((float(centre[0]), float(centre[1])), RADIUS),)
+        )
     return sc, scenarios.simulate(sc, solvers.make("reference"))
 
 
 def clearances(sc, traj, centres) -> np.ndarray:
     """(T, n_links, K) clearance of every link to every candidate centre."""
-    pts = np.array([sc.arm.joint_positions(s.q) for s in traj.steps])       # (T, n+1, 2)
+    pts = np.array([sc.arm.joint_positions(s.q) for s in traj.steps])  # (T, n+1, 2)
     a, b = pts[:, :-1, None, :], pts[:, 1:, None, :]
     return point_segment_distance(centres[None, None], a, b) - RADIUS
 
 
 def onsets(d: np.ndarray, ts: np.ndarray) -> np.ndarray:
-    hit = d <= D_MIN                                                        # (T, n, K)
-    return np.where(hit.any(axis=0), ts[np.argmax(hit, axis=0)], np.inf)    # (n, K)
+    hit = d <= D_MIN  # (T, n, K)
+    return np.where(hit.any(axis=0), ts[np.argmax(hit, axis=0)], np.inf)  # (n, K)
 
 
 def inside(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
@@ -73,7 +80,7 @@ def place(free_name, name, admissible, free_score, loop_score=None, tries=60, gr
     pts0 = sc.arm.joint_positions(sc.q0)
     cand = grid[admissible(grid, pts0)]
     d = clearances(sc, tr, cand)
-    ok = (d[0] > D_MIN).all(axis=0)                       # never start in danger
+    ok = (d[0] > D_MIN).all(axis=0)  # never start in danger
     cand, d = cand[ok], d[:, :, ok]
     on = onsets(d, ts)
     scores = free_score(on)
@@ -102,19 +109,40 @@ def danger_onset(tr, link, after=0.0):
 
 if __name__ == "__main__":
     best = place(
-        "case_i_free", "case_i",
+        "case_i_free",
+        "case_i",
         admissible=lambda c, pts: inside(c, pts),
         # stage 1 here only selects centres where L2 and L3 both come into danger (finite)
         free_score=lambda on: np.where(np.isfinite(on[1]) & np.isfinite(on[2]), 0.0, np.inf),
         loop_score=lambda tr: abs(danger_onset(tr, 1) - 8) + abs(danger_onset(tr, 2) - 8),
-        tries=10_000, grid=GRID_10MM,
+        tries=10_000,
+        grid=GRID_10MM,
     )
-    print("case_i :", f"centre_mm = [{best[1][0]*1e3:.1f}, {best[1][1]*1e3:.1f}]", "score", round(best[0], 3),
-          "free-run onsets s", best[2], "min clearance mm", np.round(np.array(best[3]) * 1e3, 1))
+    print(
+        "case_i :",
+        f"centre_mm = [{best[1][0] * 1e3:.1f}, {best[1][1] * 1e3:.1f}]",
+        "score",
+        round(best[0], 3),
+        "free-run onsets s",
+        best[2],
+        "min clearance mm",
+        np.round(np.array(best[3]) * 1e3, 1),
+    )
     best = place(
-        "case_ii_free", "case_ii",
+        "case_ii_free",
+        "case_ii",
         admissible=lambda c, pts: c[:, 0] > pts[-1][0] + RADIUS,
-        free_score=lambda on: np.abs(on[1] - 6) + np.where((np.argmin(on, axis=0) == 2) & (on[2] < on[1]), 0, 100),
+        free_score=lambda on: (
+            np.abs(on[1] - 6) + np.where((np.argmin(on, axis=0) == 2) & (on[2] < on[1]), 0, 100)
+        ),
     )
-    print("case_ii:", f"centre_mm = [{best[1][0]*1e3:.1f}, {best[1][1]*1e3:.1f}]", "score", round(best[0], 3),
-          "free-run onsets s", best[2], "min clearance mm", np.round(np.array(best[3]) * 1e3, 1))
+    print(
+        "case_ii:",
+        f"centre_mm = [{best[1][0] * 1e3:.1f}, {best[1][1] * 1e3:.1f}]",
+        "score",
+        round(best[0], 3),
+        "free-run onsets s",
+        best[2],
+        "min clearance mm",
+        np.round(np.array(best[3]) * 1e3, 1),
+    )

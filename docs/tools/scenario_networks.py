@@ -1,6 +1,6 @@
 """The networks on the shipped scenarios' own steps (docs/NETWORKS.md, sections 2 and 5).
 
-``bench.work_precision`` linearises a few scenario steps; this summarises all of them:
+``bench.experiments.work_precision`` linearises a few scenario steps; this summarises all of them:
 
 * ``modes``: for every step of ``case_i`` and ``case_ii`` (replayed with ``reference`` in
   the loop), the spectrum of the literal network (BDMM, gains 1, rows as given) at the
@@ -13,6 +13,7 @@
 
 Run (from the repository root): python -m docs.tools.scenario_networks [--parts modes,settings]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -24,16 +25,21 @@ import numpy as np
 import scenarios
 import solvers
 from solvers import StepQP
-from solvers.network_analysis import kkt_state, multiplier_jacobian
+from solvers.networks.analysis import kkt_state, multiplier_jacobian
 
 CASES = ("case_i", "case_ii")
-DT = 3e-3          # lagrangian's default step
-CAP = 300_000      # lagrangian's default max_steps
+DT = 3e-3  # lagrangian's default step
+CAP = 300_000  # lagrangian's default max_steps
 SETTINGS = [
-    ("lagrangian", {}), ("lagrangian", {"dt": 1e-3}), ("lagrangian", {"dt": 5e-4}),
+    ("lagrangian", {}),
+    ("lagrangian", {"dt": 1e-3}),
+    ("lagrangian", {"dt": 5e-4}),
     ("lagrangian", {"scheme": "symplectic", "dt": 3e-2}),
-    ("lagrangian-mdmm", {}), ("lagrangian-mdmm", {"dt": 3e-3}), ("lagrangian-mdmm", {"dt": 2e-2}),
-    ("lagrangian-mdmm", {"row_scaling": "none"}), ("lagrangian-mdmm", {"row_scaling": "none", "dt": 1e-3}),
+    ("lagrangian-mdmm", {}),
+    ("lagrangian-mdmm", {"dt": 3e-3}),
+    ("lagrangian-mdmm", {"dt": 2e-2}),
+    ("lagrangian-mdmm", {"row_scaling": "none"}),
+    ("lagrangian-mdmm", {"row_scaling": "none", "dt": 1e-3}),
 ]
 
 
@@ -51,30 +57,58 @@ def _step_modes(qp: StepQP) -> dict[str, float]:
     limit = np.where(decay > 0, 2.0 * decay / np.abs(lam) ** 2, 0.0)
     s, lim = int(np.argmin(decay)), int(np.argmin(limit))
     eq = np.flatnonzero(on_u_beta)
-    return {"decay": decay[s], "limit": limit[lim], "slow_on_u_beta": on_u_beta[s], "limit_on_u_beta": on_u_beta[lim],
-            "eq_decay_min": decay[eq].min() if eq.size else math.nan,
-            "eq_limit": limit[eq].min() if eq.size else math.nan, "A_scale": float(np.linalg.norm(qp.A, 2))}
+    return {
+        "decay": decay[s],
+        "limit": limit[lim],
+        "slow_on_u_beta": on_u_beta[s],
+        "limit_on_u_beta": on_u_beta[lim],
+        "eq_decay_min": decay[eq].min() if eq.size else math.nan,
+        "eq_limit": limit[eq].min() if eq.size else math.nan,
+        "A_scale": float(np.linalg.norm(qp.A, 2)),
+    }
 
 
 def _q(x: np.ndarray) -> str:
-    return f"min {x.min():.2g}, p5 {np.percentile(x, 5):.2g}, median {np.median(x):.2g}, p95 {np.percentile(x, 95):.2g}, max {x.max():.2g}"
+    return (
+        f"min {x.min():.2g}, p5 {np.percentile(x, 5):.2g}, median {np.median(x):.2g}, p95 "
+        f"{np.percentile(x, 95):.2g}, max {x.max():.2g}"
+    )
 
 
 def modes() -> None:
     for case in CASES:
         for scale, unit in ((1.0, "mm"), (1e-3, "m")):
-            rows = [_step_modes(StepQP(G=qp.G, uhat=qp.uhat, A=qp.A * scale, b=qp.b * scale, lb=qp.lb, ub=qp.ub))
-                    for qp in _qps(case)]
+            rows = [
+                _step_modes(
+                    StepQP(G=qp.G, uhat=qp.uhat, A=qp.A * scale, b=qp.b * scale, lb=qp.lb, ub=qp.ub)
+                )
+                for qp in _qps(case)
+            ]
             col = {k: np.array([r[k] for r in rows], dtype=float) for k in rows[0]}
             pred = math.log(1e7) / col["decay"] / DT
             N = len(rows)
-            print(f"{case}, rows in {unit} ({N} steps; A_scale {col['A_scale'].min():.2g} to {col['A_scale'].max():.2g})")
-            print(f"  slowest decay: {_q(col['decay'])}; on (gamma, z) for {int(N - col['slow_on_u_beta'].sum())}/{N}")
-            print(f"  Euler dt limit: {_q(col['limit'])}; below dt = {DT:g} on {int((col['limit'] < DT).sum())}/{N}; "
-                  f"set by a (gamma, z) mode on {int(N - col['limit_on_u_beta'].sum())}/{N}")
-            print(f"  equality (u, beta) modes: slowest decay {col['eq_decay_min'].min():.2g} to {col['eq_decay_min'].max():.2g}, "
-                  f"Euler limit {np.nanmin(col['eq_limit']):.2g} to {np.nanmax(col['eq_limit']):.2g}")
-            print(f"  steps predicted at dt = {DT:g}: {_q(pred)}; within the cap {CAP}: {int((pred <= CAP).sum())}/{N}")
+            print(
+                f"{case}, rows in {unit} ({N} steps; A_scale {col['A_scale'].min():.2g} to "
+                f"{col['A_scale'].max():.2g})"
+            )
+            print(
+                f"  slowest decay: {_q(col['decay'])}; on (gamma, z) for "
+                f"{int(N - col['slow_on_u_beta'].sum())}/{N}"
+            )
+            print(
+                f"  Euler dt limit: {_q(col['limit'])}; below dt = {DT:g} on "
+                f"{int((col['limit'] < DT).sum())}/{N}; "
+                f"set by a (gamma, z) mode on {int(N - col['limit_on_u_beta'].sum())}/{N}"
+            )
+            print(
+                f"  equality (u, beta) modes: slowest decay {col['eq_decay_min'].min():.2g} to "
+                f"{col['eq_decay_min'].max():.2g}, "
+                f"Euler limit {np.nanmin(col['eq_limit']):.2g} to {np.nanmax(col['eq_limit']):.2g}"
+            )
+            print(
+                f"  steps predicted at dt = {DT:g}: {_q(pred)}; within the cap {CAP}: "
+                f"{int((pred <= CAP).sum())}/{N}"
+            )
 
 
 def settings() -> None:
@@ -87,17 +121,27 @@ def settings() -> None:
             steps = []
             for qp, ref in zip(qps, refs):
                 sol = s.solve(qp)
-                ok = sol.ok and sol.status.value == "optimal" and float(np.max(np.abs(sol.u - ref))) <= 1e-6
+                ok = (
+                    sol.ok
+                    and sol.status.value == "optimal"
+                    and float(np.max(np.abs(sol.u - ref))) <= 1e-6
+                )
                 status[sol.status.value] = status.get(sol.status.value, 0) + 1
                 if ok:
                     steps.append(sol.iterations)
             med = f", median steps {np.median(steps):.3g}" if steps else ""
-            print(f"{case} {name} {cfg or 'defaults'}: reached 1e-6 on {len(steps)}/{len(qps)} {status}{med}", flush=True)
+            print(
+                f"{case} {name} {cfg or 'defaults'}: reached 1e-6 on {len(steps)}/{len(qps)} "
+                f"{status}{med}",
+                flush=True,
+            )
 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--parts", default="modes,settings", help="comma-separated subset of modes,settings")
+    ap.add_argument(
+        "--parts", default="modes,settings", help="comma-separated subset of modes,settings"
+    )
     args = ap.parse_args(argv)
     parts = {p.strip() for p in args.parts.split(",") if p.strip()}
     if not parts or parts - {"modes", "settings"}:

@@ -5,6 +5,7 @@ depends on q, so a solver's answers change the sequence it is given (a real clos
 The fake solvers are registered only inside tests (``registered`` context manager); the
 runner's forked workers inherit the registry.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -42,10 +43,15 @@ class FakeTrajectory:
         err = np.array([r["path_error"] for r in self.rows])
         clear = np.array([[r["clearance_0"], r["clearance_1"]] for r in self.rows])
         per_link = clear.min(axis=0).tolist()
-        return {"max_path_error": float(err.max()), "rms_path_error": float(np.sqrt(np.mean(err**2))),
-                "min_clearance_per_link": per_link, "min_clearance": float(min(per_link)),
-                "collisions": int((clear < 0).any(axis=1).sum()),
-                "fallbacks": int(sum(r["fallback"] for r in self.rows)), "steps": len(self.rows)}
+        return {
+            "max_path_error": float(err.max()),
+            "rms_path_error": float(np.sqrt(np.mean(err**2))),
+            "min_clearance_per_link": per_link,
+            "min_clearance": float(min(per_link)),
+            "collisions": int((clear < 0).any(axis=1).sum()),
+            "fallbacks": int(sum(r["fallback"] for r in self.rows)),
+            "steps": len(self.rows),
+        }
 
 
 def step_qp(q: np.ndarray) -> StepQP:
@@ -53,7 +59,9 @@ def step_qp(q: np.ndarray) -> StepQP:
     active at the optimum, so the bound path is exercised)."""
     A = np.array([[np.cos(q[0]), 1.0, 0.5], [0.2, 2.0 + np.sin(q[1]), 1.0]])
     b = A @ np.array([0.1, -0.2, 0.05])
-    return StepQP(G=[1.0, 2.0, 3.0], uhat=[0.5, 0.4, 0.9], A=A, b=b, lb=[-1.0] * 3, ub=[1.0, 1.0, 0.06])
+    return StepQP(
+        G=[1.0, 2.0, 3.0], uhat=[0.5, 0.4, 0.9], A=A, b=b, lb=[-1.0] * 3, ub=[1.0, 1.0, 0.06]
+    )
 
 
 class FakeAPI:
@@ -81,10 +89,20 @@ class FakeAPI:
             u = np.clip(0.0, qp.lb, qp.ub) if fallback else sol.u
             tr.qps.append(qp)
             tr.solutions.append(sol)
-            tr.rows.append({"step": k, "t": 0.1 * k, **{f"q_{i}": float(v) for i, v in enumerate(q)},
-                            **{f"u_{i}": float(v) for i, v in enumerate(u)}, "path_error": 1e-3 * k,
-                            "clearance_0": 0.05 - 0.001 * k, "clearance_1": 0.02 - 0.003 * k,
-                            "status": sol.status, "fallback": fallback, "solve_time": sol.solve_time})
+            tr.rows.append(
+                {
+                    "step": k,
+                    "t": 0.1 * k,
+                    **{f"q_{i}": float(v) for i, v in enumerate(q)},
+                    **{f"u_{i}": float(v) for i, v in enumerate(u)},
+                    "path_error": 1e-3 * k,
+                    "clearance_0": 0.05 - 0.001 * k,
+                    "clearance_1": 0.02 - 0.003 * k,
+                    "status": sol.status,
+                    "fallback": fallback,
+                    "solve_time": sol.solve_time,
+                }
+            )
             q = q + 0.01 * u
         return tr
 
@@ -101,8 +119,13 @@ class FakeExact(_Fake):
 
     def _solve(self, qp: StepQP) -> Solution:
         ref = solvers.solve(qp, "reference")
-        return Solution(Status.OPTIMAL, u=ref.u, iterations=1, solve_time=2e-6,
-                        info={"network_time": 0.5, "raw_status": "converged", "compile_time": 3e-6})
+        return Solution(
+            Status.OPTIMAL,
+            u=ref.u,
+            iterations=1,
+            solve_time=2e-6,
+            info={"network_time": 0.5, "raw_status": "converged", "compile_time": 3e-6},
+        )
 
 
 class FakeWrong(_Fake):

@@ -3,6 +3,7 @@
 ``python -m bench run`` on case_i and its obstacle-free twin with two or three fast
 solvers, both modes, two repeats (so compare has a run-to-run spread): about 20 s.
 """
+
 from __future__ import annotations
 
 import atexit
@@ -33,8 +34,25 @@ def small_run() -> Path:
     root = Path(tempfile.mkdtemp(prefix="bench-report-test-"))
     atexit.register(shutil.rmtree, root, True)
     out = root / "run"
-    cmd = [sys.executable, "-m", "bench", "run", "--suite", "quick", "--scenario", "case_i,case_i_free",
-           "--solver", ",".join(fast_solvers()), "--profile", "mid", "--repeats", "2", "--out", str(out), "--quiet"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "bench",
+        "run",
+        "--suite",
+        "quick",
+        "--scenario",
+        "case_i,case_i_free",
+        "--solver",
+        ",".join(fast_solvers()),
+        "--profile",
+        "mid",
+        "--repeats",
+        "2",
+        "--out",
+        str(out),
+        "--quiet",
+    ]
     proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr[-3000:]}")

@@ -1,4 +1,5 @@
 """bench.cli: bad input gives one line naming what is wrong and what is valid, exit code 2."""
+
 from __future__ import annotations
 
 import subprocess
@@ -19,20 +20,29 @@ def run_cli(capsys, *argv):
     return rc, out, err
 
 
-@pytest.mark.parametrize("argv, pattern", [
-    (["run", "--scenario", "case_x"], "unknown scenario 'case_x'; valid: case_i, case_i_free, case_ii, case_ii_free"),
-    (["run", "--solver", "nosuch"], "unknown solver 'nosuch'; valid: "),
-    (["run", "--profile", "ultra"], "unknown profile 'ultra'; valid: default, high, low, mid"),
-    (["run", "--suite", "nope"], "invalid choice: 'nope' (choose from 'paper', 'quick')"),
-    (["run", "--mode", "open_loop"], "invalid choice: 'open_loop' (choose from 'replay', 'closed_loop')"),
-    (["run", "--repeats", "0"], "expected a positive integer, got 0"),
-    (["run", "--timeout", "-3"], "expected a positive number of seconds"),
-    (["run", "--warmup", "-5"], "expected an integer >= -1"),
-    (["run", "--pass-budget", "inf"], "expected seconds >= 0"),
-    (["run", "--resume"], "--resume needs --out DIR"),
-    (["run", "--frobnicate"], "unrecognized arguments: --frobnicate"),
-    (["bogus"], "invalid choice: 'bogus'"),
-])
+@pytest.mark.parametrize(
+    "argv, pattern",
+    [
+        (
+            ["run", "--scenario", "case_x"],
+            "unknown scenario 'case_x'; valid: case_i, case_i_free, case_ii, case_ii_free",
+        ),
+        (["run", "--solver", "nosuch"], "unknown solver 'nosuch'; valid: "),
+        (["run", "--profile", "ultra"], "unknown profile 'ultra'; valid: default, high, low, mid"),
+        (["run", "--suite", "nope"], "invalid choice: 'nope' (choose from 'paper', 'quick')"),
+        (
+            ["run", "--mode", "open_loop"],
+            "invalid choice: 'open_loop' (choose from 'replay', 'closed_loop')",
+        ),
+        (["run", "--repeats", "0"], "expected a positive integer, got 0"),
+        (["run", "--timeout", "-3"], "expected a positive number of seconds"),
+        (["run", "--warmup", "-5"], "expected an integer >= -1"),
+        (["run", "--pass-budget", "inf"], "expected seconds >= 0"),
+        (["run", "--resume"], "--resume needs --out DIR"),
+        (["run", "--frobnicate"], "unrecognized arguments: --frobnicate"),
+        (["bogus"], "invalid choice: 'bogus'"),
+    ],
+)
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, pattern):
     rc, out, err = run_cli(capsys, *argv)
     assert rc == 2
@@ -50,7 +60,9 @@ def test_unknown_solver_lists_the_available_ones(capsys):
 
 def test_unwritable_or_occupied_out(capsys, tmp_path):
     (tmp_path / "afile").write_text("")
-    rc, _, err = run_cli(capsys, "run", "--suite", "quick", "--out", str(tmp_path / "afile" / "sub"))
+    rc, _, err = run_cli(
+        capsys, "run", "--suite", "quick", "--out", str(tmp_path / "afile" / "sub")
+    )
     assert rc == 2 and "not writable" in err and str(tmp_path / "afile" / "sub") in err
     rc, _, err = run_cli(capsys, "run", "--suite", "quick", "--out", str(tmp_path))
     assert rc == 2 and "exists and is not empty; pass --resume" in err
@@ -65,15 +77,17 @@ def test_report_and_compare_reject_a_folder_that_is_not_results(capsys, tmp_path
     assert rc == 2 and "not a results folder" in err
 
 
-def test_missing_delegate_module_is_a_clear_error():
-    with pytest.raises(cli.UsageError, match="bench.no_such_module is not present in this checkout"):
-        cli._lazy("bench.no_such_module", "main")
-
-
 def test_list_names_everything(capsys):
     rc, out, _ = run_cli(capsys, "list")
     assert rc == 0
-    for name in ["case_i", "case_ii_free", *solvers.available(), *solvers.profiles(), "paper", "quick"]:
+    for name in [
+        "case_i",
+        "case_ii_free",
+        *solvers.available(),
+        *solvers.profiles(),
+        "paper",
+        "quick",
+    ]:
         assert name in out
     assert "solvers unavailable:" in out
     for name in solvers.unavailable():
@@ -81,7 +95,15 @@ def test_list_names_everything(capsys):
 
 
 def test_real_entry_point_exit_code():
-    p = subprocess.run([sys.executable, "-m", "bench", "run", "--profile", "ultra"], cwd=REPO,
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [sys.executable, "-m", "bench", "run", "--profile", "ultra"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 2
-    assert p.stderr.strip().splitlines() == [p.stderr.strip()] and "unknown profile 'ultra'" in p.stderr
+    assert (
+        p.stderr.strip().splitlines() == [p.stderr.strip()]
+        and "unknown profile 'ultra'" in p.stderr
+    )

@@ -1,7 +1,7 @@
 """bench.compare on a real run and on copies of it changed on purpose."""
+
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from bench import cli, compare
@@ -48,10 +48,13 @@ def test_slower_solver_and_new_failures_are_named(tmp_path):
     assert rc == 1
     text = out.read_text()
     regs = [line for line in text.splitlines() if line.startswith("| case_i/")]
-    assert any(l.startswith(f"| {REPLAY.format('osqp')} | median time |") for l in regs)
-    assert any(l.startswith(f"| {REPLAY.format('reference')} | new failed steps | 0 | 7 (error: 7) |") for l in regs)
-    assert any(l.startswith(f"| {CLOSED.format('osqp')} | collisions |") for l in regs)
-    assert not any(l.startswith(f"| {REPLAY.format('qpsolvers-daqp')} |") for l in regs)
+    assert any(row.startswith(f"| {REPLAY.format('osqp')} | median time |") for row in regs)
+    assert any(
+        row.startswith(f"| {REPLAY.format('reference')} | new failed steps | 0 | 7 (error: 7) |")
+        for row in regs
+    )
+    assert any(row.startswith(f"| {CLOSED.format('osqp')} | collisions |") for row in regs)
+    assert not any(row.startswith(f"| {REPLAY.format('qpsolvers-daqp')} |") for row in regs)
 
 
 def test_a_job_that_no_longer_finishes_is_a_regression(tmp_path):
@@ -62,8 +65,16 @@ def test_a_job_that_no_longer_finishes_is_a_regression(tmp_path):
     (b / "steps.parquet" / storage.part_name(job)).unlink()
     ledger = storage.Ledger(b)
     row = next(r for r in ledger.rows if r["job_id"] == job)
-    ledger.add(dict(row, outcome="timed_out", message="no result within the time limit of 120 s (worker killed)"))
-    text, regs = compare.build(*(compare.read_results(p) for p in (small_run(), b)), compare.Thresholds.load())
+    ledger.add(
+        dict(
+            row,
+            outcome="timed_out",
+            message="no result within the time limit of 120 s (worker killed)",
+        )
+    )
+    text, regs = compare.build(
+        *(compare.read_results(p) for p in (small_run(), b)), compare.Thresholds.load()
+    )
     assert [(r.job, r.what) for r in regs] == [(job, "job outcome")]
     assert "timed_out: no result within" in regs[0].b
 
@@ -80,9 +91,13 @@ def test_a_slowdown_within_the_run_to_run_spread_is_not_a_regression(tmp_path, n
     scale_times(b, job, lambda r: 1.5 * pattern(r))
     rc = compare.compare(a, b, tmp_path / "cmp.md")
     assert rc == expected
-    row = next(l for l in (tmp_path / "cmp.md").read_text().splitlines() if l.startswith("| case_i | osqp | mid |"))
+    row = next(
+        row
+        for row in (tmp_path / "cmp.md").read_text().splitlines()
+        if row.startswith("| case_i | osqp | mid |")
+    )
     cells = [c.strip() for c in row.strip("|").split("|")]
-    assert float(cells[5]) == pytest.approx(1.5, abs=0.01)          # ratio B/A
+    assert float(cells[5]) == pytest.approx(1.5, abs=0.01)  # ratio B/A
     spread = float(cells[6])
     assert (spread > 0.3) if noisy else (spread == 0.0)
 
@@ -90,8 +105,19 @@ def test_a_slowdown_within_the_run_to_run_spread_is_not_a_regression(tmp_path, n
 def test_repeat_spread_by_hand():
     import pandas as pd
 
-    rows = [{"scenario": "s", "solver": "x", "profile": "p", "mode": "replay", "step": k, "repeat": r,
-             "solve_time": t} for r, t in enumerate([1.0, 2.0, 3.0, 4.0]) for k in range(3)]
+    rows = [
+        {
+            "scenario": "s",
+            "solver": "x",
+            "profile": "p",
+            "mode": "replay",
+            "step": k,
+            "repeat": r,
+            "solve_time": t,
+        }
+        for r, t in enumerate([1.0, 2.0, 3.0, 4.0])
+        for k in range(3)
+    ]
     sp = compare.repeat_spread(pd.DataFrame(rows)).iloc[0]
     # per-repeat medians 1, 2, 3, 4: median 2.5, IQR 3.25 - 1.75 = 1.5
     assert sp["rep_median"] == 2.5 and sp["rel_iqr"] == pytest.approx(1.5 / 2.5)
@@ -104,8 +130,11 @@ def test_a_machine_wide_slowdown_is_drift_not_a_regression(tmp_path):
 
     a, b = copy_run(tmp_path / "a"), copy_run(tmp_path / "b")
     jobs = pd.read_parquet(b / "jobs.parquet")
-    replay = [j for j, m, o in zip(jobs["job_id"], jobs["mode"], jobs["outcome"])
-              if m == "replay" and o == "done" and "replay-source" not in j]
+    replay = [
+        j
+        for j, m, o in zip(jobs["job_id"], jobs["mode"], jobs["outcome"])
+        if m == "replay" and o == "done" and "replay-source" not in j
+    ]
     for job in replay:
         scale_times(a, job, lambda r: 1.0)
         scale_times(b, job, lambda r: 1.6)
@@ -113,5 +142,5 @@ def test_a_machine_wide_slowdown_is_drift_not_a_regression(tmp_path):
     assert "run-wide drift 1.60" in (tmp_path / "all.md").read_text()
     if len(replay) >= 3:
         for job in replay[1:]:
-            scale_times(b, job, lambda r: 1 / 1.6)   # scale_times starts from B's own (1.6x) times
+            scale_times(b, job, lambda r: 1 / 1.6)  # scale_times starts from B's own (1.6x) times
         assert compare.compare(a, b, tmp_path / "one.md") == 1

@@ -1,4 +1,5 @@
 """bench.metrics against values computed by hand."""
+
 from __future__ import annotations
 
 import math
@@ -6,7 +7,8 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bench import metrics
 from solvers import StepQP
@@ -14,7 +16,9 @@ from solvers import StepQP
 
 def qp_2x1() -> StepQP:
     # min u0^2 + u1^2  s.t. u0 + u1 = 1, -10 <= u <= 10  ->  u* = (0.5, 0.5), f* = 0.5
-    return StepQP(G=[1.0, 1.0], uhat=[0.0, 0.0], A=[[1.0, 1.0]], b=[1.0], lb=[-10.0, -10.0], ub=[10.0, 10.0])
+    return StepQP(
+        G=[1.0, 1.0], uhat=[0.0, 0.0], A=[[1.0, 1.0]], b=[1.0], lb=[-10.0, -10.0], ub=[10.0, 10.0]
+    )
 
 
 def test_step_errors_by_hand():
@@ -27,7 +31,9 @@ def test_step_errors_by_hand():
 
 
 def test_bound_violation_and_large_objective_scaling():
-    qp = StepQP(G=[1.0, 1.0], uhat=[0.0, 0.0], A=[[1.0, 1.0]], b=[1.0], lb=[-10.0, -10.0], ub=[10.0, 10.0])
+    qp = StepQP(
+        G=[1.0, 1.0], uhat=[0.0, 0.0], A=[[1.0, 1.0]], b=[1.0], lb=[-10.0, -10.0], ub=[10.0, 10.0]
+    )
     e = metrics.step_errors(qp, np.array([11.5, -10.5]), np.array([0.5, 0.5]))
     assert e.bound_violation == pytest.approx(1.5)
     assert e.eq_residual == pytest.approx(0.0)
@@ -58,7 +64,7 @@ def test_passed_at_tolerance():
     eq_bad = metrics.step_errors(qp, np.array([0.5 + 4e-7, 0.5 + 4e-7]), np.array([0.5, 0.5]))
     assert eq_bad.eq_residual == pytest.approx(8e-7)
     assert not metrics.passed(True, eq_bad, 5e-7)  # err_u 4e-7 fine, equality 8e-7 not
-    assert not metrics.passed(False, ok, 1.0)       # no vector, no pass, whatever the numbers
+    assert not metrics.passed(False, ok, 1.0)  # no vector, no pass, whatever the numbers
 
 
 def test_shifted_geometric_mean_by_hand():
@@ -81,29 +87,91 @@ def test_shifted_geometric_mean_lies_between_min_and_max(times):
 
 
 def _steps(rows):
-    cols = ["scenario", "solver", "profile", "mode", "step", "repeat", "status", "setup_time", "solve_time",
-            "iterations", "err_u", "obj_gap", "eq_residual", "bound_violation", "stationarity", "passed", "fallback"]
+    cols = [
+        "scenario",
+        "solver",
+        "profile",
+        "mode",
+        "step",
+        "repeat",
+        "status",
+        "setup_time",
+        "solve_time",
+        "iterations",
+        "err_u",
+        "obj_gap",
+        "eq_residual",
+        "bound_violation",
+        "stationarity",
+        "passed",
+        "fallback",
+    ]
     return pd.DataFrame(rows, columns=cols)
 
 
 def test_summarise_steps_by_hand():
     nan = math.nan
     rows = []
-    # solver a: 2 steps x 2 repeats, all pass. Per-step medians: step0 median(10, 30) = 20 us, step1 median(40, 40) = 40 us
+    # solver a: 2 steps x 2 repeats, all pass. Per-step medians:
+    # step0 median(10, 30) = 20 us, step1 median(40, 40) = 40 us
     for step, times in ((0, (10e-6, 30e-6)), (1, (40e-6, 40e-6))):
         for rep, t in enumerate(times):
-            rows.append(["s", "a", "mid", "replay", step, rep, "optimal", 1e-6 if step == 0 else 0.0, t, 5.0,
-                         1e-9 * (step + 1), 0.0, 1e-12, 0.0, 0.0, True, False])
-    # solver b: step0 passes at 10 us twice; step1 fails in one repeat (max_iter) -> penalised at 1 s
-    for step, rep, t, ok in ((0, 0, 10e-6, True), (0, 1, 10e-6, True), (1, 0, 10e-6, True), (1, 1, 10e-6, False)):
-        rows.append(["s", "b", "mid", "replay", step, rep, "optimal" if ok else "max_iter", 0.0, t, nan,
-                     1e-8 if ok else nan, nan, 0.0 if ok else nan, 0.0 if ok else nan, 0.0, ok, False])
+            rows.append(
+                [
+                    "s",
+                    "a",
+                    "mid",
+                    "replay",
+                    step,
+                    rep,
+                    "optimal",
+                    1e-6 if step == 0 else 0.0,
+                    t,
+                    5.0,
+                    1e-9 * (step + 1),
+                    0.0,
+                    1e-12,
+                    0.0,
+                    0.0,
+                    True,
+                    False,
+                ]
+            )
+    # solver b: step0 passes at 10 us twice; step1 fails in one repeat (max_iter)
+    # -> penalised at 1 s
+    for step, rep, t, ok in (
+        (0, 0, 10e-6, True),
+        (0, 1, 10e-6, True),
+        (1, 0, 10e-6, True),
+        (1, 1, 10e-6, False),
+    ):
+        rows.append(
+            [
+                "s",
+                "b",
+                "mid",
+                "replay",
+                step,
+                rep,
+                "optimal" if ok else "max_iter",
+                0.0,
+                t,
+                nan,
+                1e-8 if ok else nan,
+                nan,
+                0.0 if ok else nan,
+                0.0 if ok else nan,
+                0.0,
+                ok,
+                False,
+            ]
+        )
     out = metrics.summarise_steps(_steps(rows)).set_index("solver")
     a, b = out.loc["a"], out.loc["b"]
     assert a["steps"] == 2 and a["repeats"] == 2
     assert a["success_rate"] == 1.0 and b["success_rate"] == 0.75
     assert b["solved_rate"] == 0.75
-    assert a["p50_time"] == pytest.approx(30e-6)       # median of per-step medians (20, 40)
+    assert a["p50_time"] == pytest.approx(30e-6)  # median of per-step medians (20, 40)
     assert a["max_time"] == pytest.approx(40e-6)
     assert a["p95_time"] == pytest.approx(20e-6 + 0.95 * 20e-6)  # linear interpolation
     assert a["total_setup_time"] == pytest.approx(1e-6)
@@ -121,8 +189,33 @@ def test_summarise_steps_by_hand():
 
 
 def test_summarise_groups_are_normalised_separately():
-    rows = [["s", solver, "mid", mode, 0, 0, "optimal", 0.0, t, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, True, False]
-            for solver, mode, t in (("a", "replay", 1e-6), ("b", "replay", 3e-6), ("a", "closed_loop", 5e-6), ("b", "closed_loop", 2e-6))]
+    rows = [
+        [
+            "s",
+            solver,
+            "mid",
+            mode,
+            0,
+            0,
+            "optimal",
+            0.0,
+            t,
+            1.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            True,
+            False,
+        ]
+        for solver, mode, t in (
+            ("a", "replay", 1e-6),
+            ("b", "replay", 3e-6),
+            ("a", "closed_loop", 5e-6),
+            ("b", "closed_loop", 2e-6),
+        )
+    ]
     out = metrics.summarise_steps(_steps(rows)).set_index(["mode", "solver"])["sgm_ratio"]
     assert out[("replay", "a")] == pytest.approx(1.0)
     assert out[("replay", "b")] == pytest.approx(3.0)
@@ -138,5 +231,7 @@ def test_front_end_time_sums_the_per_step_front_end_entries():
     from bench.metrics import front_end_time
 
     assert front_end_time("{}") == 0.0
-    assert front_end_time('{"compile_time": 0.001, "unpack_time": 0.0002, "backend_reported_solve_time": 5.0}') == pytest.approx(0.0012)
+    assert front_end_time(
+        '{"compile_time": 0.001, "unpack_time": 0.0002, "backend_reported_solve_time": 5.0}'
+    ) == pytest.approx(0.0012)
     assert front_end_time('{"build_time": 3e-5, "wall_time": 9e-5}') == pytest.approx(3e-5)

@@ -1,18 +1,31 @@
-"""bench.overhead runs, and its bare loops do the same work as the adapters (same answers).
+"""bench.experiments.overhead runs, and its bare loops do the same work as the adapters
+(same answers).
 
 Timings are the benchmark's business, not a test's: nothing here asserts a speed.
 """
+
 from __future__ import annotations
 
 import pytest
 
-from bench import overhead
-from tests.solvers.problem_set import drifting_sequence
+from bench.experiments import overhead
+from solvers.problems import drifting_sequence
 
 QPS = drifting_sequence(0, n=3, m=2, steps=6)
 
 
-@pytest.mark.parametrize("name", ["osqp", "casadi-ipopt", "casadi-qrqp", "cvxpy-proxqp", "cvxpy-osqp", "qpsolvers-daqp", "qpsolvers-highs"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "osqp",
+        "casadi-ipopt",
+        "casadi-qrqp",
+        "cvxpy-proxqp",
+        "cvxpy-osqp",
+        "qpsolvers-daqp",
+        "qpsolvers-highs",
+    ],
+)
 def test_bare_loop_gives_the_adapters_answers(name):
     r = overhead.measure(name, QPS, "mid", repeats=1)
     assert r["bare"] > 0 and r["adapter"] > 0
@@ -25,7 +38,21 @@ def test_every_adapter_has_a_bare_loop():
 
 
 def test_main_prints_a_table(capsys):
-    assert overhead.main(["--solvers", "osqp,qpsolvers-quadprog", "--steps", "5", "--repeats", "1", "--source", "drift"]) == 0
+    assert (
+        overhead.main(
+            [
+                "--solvers",
+                "osqp,qpsolvers-quadprog",
+                "--steps",
+                "5",
+                "--repeats",
+                "1",
+                "--source",
+                "drift",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "| osqp " in out and "| qpsolvers-quadprog " in out and "overhead" in out
 

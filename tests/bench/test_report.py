@@ -1,4 +1,5 @@
 """bench.report on a small real run: its tables against the results files, its files."""
+
 from __future__ import annotations
 
 import base64
@@ -9,7 +10,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from bench import cli, claims, report, report_data, report_tables, storage
+from bench import cli, report, results, storage
+from bench.errors import ReportError
+from bench.report import build, claims
+from bench.report import tables as report_tables
 
 from .report_runs import copy_run, fast_solvers, small_run
 
@@ -19,10 +23,15 @@ def md_tables(text: str) -> dict[str, list[dict[str, str]]]:
     out: dict[str, list[dict[str, str]]] = {}
     lines = text.splitlines()
     for i, line in enumerate(lines):
-        if line.startswith("**") and line.endswith("**") and i + 2 < len(lines) and lines[i + 2].startswith("| "):
+        if (
+            line.startswith("**")
+            and line.endswith("**")
+            and i + 2 < len(lines)
+            and lines[i + 2].startswith("| ")
+        ):
             header = [h.strip() for h in lines[i + 2].strip("|").split(" | ")]
             rows = []
-            for row in lines[i + 4:]:
+            for row in lines[i + 4 :]:
                 if not row.startswith("| "):
                     break
                 cells = [c.strip() for c in re.split(r"(?<!\\)\|", row.strip()[1:-1])]
@@ -62,10 +71,13 @@ def test_p50_and_errors_equal_values_computed_from_steps(built):
     tables = md_tables(md)
     st = steps()
     for scenario in ("case_i", "case_i_free"):
-        rows = {plain(r["solver"]): r for r in table_starting(tables, f"Replay, {scenario}, profile mid")}
+        rows = {
+            plain(r["solver"]): r
+            for r in table_starting(tables, f"Replay, {scenario}, profile mid")
+        }
         sel = st[(st["scenario"] == scenario) & (st["mode"] == "replay")]
         for solver, d in sel.groupby("solver"):
-            per_step = d.groupby("step")["solve_time"].median()   # median over repeats
+            per_step = d.groupby("step")["solve_time"].median()  # median over repeats
             assert plain(rows[solver]["p50 (us)"]) == f"{per_step.median() * 1e6:.1f}"
             assert plain(rows[solver]["max (us)"]) == f"{per_step.max() * 1e6:.1f}"
             assert plain(rows[solver]["err max"]) == f"{d['err_u'].max():.1e}"
@@ -77,8 +89,14 @@ def test_every_solver_appears_in_every_solver_table(built):
     tables = md_tables(md)
     st = steps()
     assert set(st["solver"]) == set(fast_solvers())
-    for prefix in ("Replay, all scenarios", "Replay, case_i,", "Replay, case_i_free", "Closed loop, all scenarios",
-                   "Closed loop, case_i,", "Closed loop, case_i_free"):
+    for prefix in (
+        "Replay, all scenarios",
+        "Replay, case_i,",
+        "Replay, case_i_free",
+        "Closed loop, all scenarios",
+        "Closed loop, case_i,",
+        "Closed loop, case_i_free",
+    ):
         shown = {plain(r["solver"]) for r in table_starting(tables, prefix)}
         assert shown == set(st["solver"]), prefix
 
@@ -112,8 +130,15 @@ def test_figures_are_png_and_svg_and_gif_small(built):
     out, md = built
     figs = re.findall(r"!\[[^\]]*\]\((figures/[^)]+)\)", md)
     kinds = {re.sub(r"^(case_i_free|case_i|overall)_", "", Path(f).stem) for f in figs}
-    assert {"motion", "joint_velocities", "clearance", "animation", "ecdf_mid", "performance_profile_mid",
-            "work_precision"} <= kinds
+    assert {
+        "motion",
+        "joint_velocities",
+        "clearance",
+        "animation",
+        "ecdf_mid",
+        "performance_profile_mid",
+        "work_precision",
+    } <= kinds
     for f in figs:
         p = out / f
         if p.suffix == ".png":
@@ -147,7 +172,7 @@ def test_claims_table_lists_every_claim_once(built):
     for r in rows:
         assert r["match?"] in ("yes", "no", "n/a")
         if r["scenario"].startswith("case_ii"):
-            assert r["match?"] == "n/a"     # not in this run
+            assert r["match?"] == "n/a"  # not in this run
     # tracking holds for the exact solver's run (its path error is far below 1 mm)
     t2 = next(r for r in rows if r["id"] == "t.2")
     assert t2["match?"] == "yes"
@@ -159,37 +184,72 @@ def test_a_job_that_did_not_finish_is_still_listed(tmp_path):
     (run / "steps.parquet" / storage.part_name(job)).unlink()
     ledger = storage.Ledger(run)
     row = next(r for r in ledger.rows if r["job_id"] == job)
-    ledger.add(dict(row, outcome="crashed", message="worker killed by SIGSEGV before returning a result", repeats=0))
-    res = report_data.read_results(run)
+    ledger.add(
+        dict(
+            row,
+            outcome="crashed",
+            message="worker killed by SIGSEGV before returning a result",
+            repeats=0,
+        )
+    )
+    res = results.read_results(run)
     t = report_tables.replay_table(res, "case_i", "mid")
     names = [plain(r[0]) for r in t.rows]
     assert "osqp (crashed)" in names and names[-1] == "osqp (crashed)"
     failed = report_tables.failed_jobs_table(res)
-    assert failed is not None and failed.rows[0][:5] == ["case_i", "osqp", "mid", "replay", "crashed"]
+    assert failed is not None and failed.rows[0][:5] == [
+        "case_i",
+        "osqp",
+        "mid",
+        "replay",
+        "crashed",
+    ]
     assert "SIGSEGV" in failed.rows[0][5]
 
 
 def test_out_may_name_the_markdown_file_or_a_folder(tmp_path):
-    assert report._out_paths(tmp_path, tmp_path / "x" / "r.md") == (tmp_path / "x", tmp_path / "x" / "r.md")
-    assert report._out_paths(tmp_path, tmp_path / "x") == (tmp_path / "x", tmp_path / "x" / "report.md")
-    assert report._out_paths(tmp_path, None) == (tmp_path, tmp_path / "report.md")
+    assert report.out_paths(tmp_path, tmp_path / "x" / "r.md") == (
+        tmp_path / "x",
+        tmp_path / "x" / "r.md",
+    )
+    assert report.out_paths(tmp_path, tmp_path / "x") == (
+        tmp_path / "x",
+        tmp_path / "x" / "report.md",
+    )
+    assert report.out_paths(tmp_path, None) == (tmp_path, tmp_path / "report.md")
 
 
 def test_not_a_results_folder(tmp_path):
-    with pytest.raises(report_data.ReportError, match="no jobs.parquet"):
+    with pytest.raises(ReportError, match="no jobs.parquet"):
         report.write_report(tmp_path)
 
 
 def test_work_precision_file_is_found_and_read_as_curves(tmp_path):
     assert report.find_work_precision(tmp_path) is None
-    wp = pd.DataFrame({"solver": ["lagrangian"] * 2 + ["lagrangian-mdmm"] * 2, "setting": ["dt=1e-3", "dt=1e-4"] * 2,
-                       "solve_time_s": [1e-5, 1e-4, 2e-5, 2e-4], "err_max": [1e-3, 1e-6, 1e-4, 1e-8]})
-    wp.to_csv(tmp_path / "work_precision.csv", index=False)
+    # the summary.csv of `python -m bench work-precision` (docs/RESULTS.md), sweep rows only
+    wp = pd.DataFrame(
+        {
+            "part": ["sweep"] * 4,
+            "set": ["paper_n3"] * 4,
+            "solver": ["lagrangian"] * 2 + ["lagrangian-mdmm"] * 2,
+            "config": ["dt=1e-3"] * 4,
+            "level": [1e-3, 1e-6] * 2,
+            "problems": [8] * 4,
+            "reached": [1.0, 1.0, 1.0, 0.25],
+            "us_med": [10.0, 100.0, 20.0, 200.0],
+        }
+    )
+    (tmp_path / "work_precision").mkdir()
+    wp.to_csv(tmp_path / "work_precision" / "summary.csv", index=False)
     found = report.find_work_precision(tmp_path)
-    assert found == tmp_path / "work_precision.csv"
-    curves = report._wp_curves(report.read_work_precision(found))
-    assert list(curves["label"]) == ["lagrangian"] * 2 + ["lagrangian-mdmm"] * 2   # one curve per solver
-    assert list(curves["time_s"]) == list(wp["solve_time_s"]) and list(curves["error"]) == list(wp["err_max"])
-    t = report._generic_table("wp", wp)
-    assert t.header == list(wp.columns) and len(t.rows) == 4 and t.rows[0][3] == "0.001"
-    assert report._wp_curves(wp.drop(columns=["err_max"])) is None
+    assert found == tmp_path / "work_precision" / "summary.csv"
+    curves = build.work_precision_curves(report.read_work_precision(found))
+    # one curve per (solver, config); a level most problems did not reach is left out
+    assert list(curves["label"]) == ["lagrangian dt=1e-3"] * 2 + ["lagrangian-mdmm dt=1e-3"]
+    assert list(curves["time_s"]) == pytest.approx([1e-5, 1e-4, 2e-5])
+    assert list(curves["error"]) == [1e-3, 1e-6, 1e-3]
+    t = build.generic_table("wp", wp)
+    assert t.header == list(wp.columns) and len(t.rows) == 4 and t.rows[0][4] == "0.001"
+    wp.drop(columns=["us_med"]).to_csv(tmp_path / "other.csv", index=False)
+    with pytest.raises(ReportError, match="no column.s. us_med"):
+        report.read_work_precision(tmp_path / "other.csv")

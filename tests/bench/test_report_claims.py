@@ -1,4 +1,5 @@
-"""bench.claims: each kind of check on hand-made trajectory frames with known answers."""
+"""bench.report.claims: each kind of check on hand-made trajectory frames with known answers."""
+
 from __future__ import annotations
 
 import math
@@ -7,13 +8,19 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench import claims
-from bench.claims import Claim
+from bench.report import claims
+from bench.report.claims import Claim
 
 
-def frame(n: int = 100, dt: float = 0.1, danger: dict[int, tuple[float, float]] | None = None,
-          redundant: list[tuple[float, float, int]] | None = None, dq: dict[int, float] | None = None,
-          clearance: dict[int, float] | None = None, path_error: float = 1e-5) -> pd.DataFrame:
+def frame(
+    n: int = 100,
+    dt: float = 0.1,
+    danger: dict[int, tuple[float, float]] | None = None,
+    redundant: list[tuple[float, float, int]] | None = None,
+    dq: dict[int, float] | None = None,
+    clearance: dict[int, float] | None = None,
+    path_error: float = 1e-5,
+) -> pd.DataFrame:
     """3 joints, 3 links; ``danger`` link -> [t0, t1) in danger; ``redundant`` (t0, t1, joint0)
     intervals; ``dq`` constant increments per joint (rad per step); clearance per link (m)."""
     t = np.arange(n) * dt
@@ -81,13 +88,22 @@ def test_velocity_change_against_the_free_twin():
     v = claims.evaluate(c, tr, free)
     # (0.002 - 0.001) rad per 0.1 s step = 0.01 rad/s
     assert v.match is True and f"{math.degrees(0.01):+.3f} deg/s" in v.measured
-    assert claims.evaluate(claim("velocity_change", joint=2, sign="-", window_s=[0.0, -1]), tr, free).match is False
+    assert (
+        claims.evaluate(
+            claim("velocity_change", joint=2, sign="-", window_s=[0.0, -1]), tr, free
+        ).match
+        is False
+    )
     assert claims.evaluate(c, tr, None).match is None
 
 
 def test_tracking_and_missing_scenario():
-    assert claims.evaluate(claim("tracking", max_error_mm=1.0), frame(path_error=0.5e-3)).match is True
-    assert claims.evaluate(claim("tracking", max_error_mm=1.0), frame(path_error=2e-3)).match is False
+    assert (
+        claims.evaluate(claim("tracking", max_error_mm=1.0), frame(path_error=0.5e-3)).match is True
+    )
+    assert (
+        claims.evaluate(claim("tracking", max_error_mm=1.0), frame(path_error=2e-3)).match is False
+    )
     assert claims.evaluate(claim("tracking", max_error_mm=1.0), None).match is None
 
 

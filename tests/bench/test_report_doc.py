@@ -1,10 +1,11 @@
-"""bench.report_doc: Markdown tables that diff cleanly, HTML that embeds and escapes."""
+"""bench.report.document: Markdown tables that diff cleanly, HTML that embeds and escapes."""
+
 from __future__ import annotations
 
 import base64
 from pathlib import Path
 
-from bench.report_doc import Figure, Heading, Para, Table, to_html, to_markdown
+from bench.report.document import Figure, Heading, Para, Table, to_html, to_markdown
 
 
 def test_markdown_table_has_title_line_alignment_and_escaped_pipes():
@@ -18,8 +19,11 @@ def test_markdown_table_has_title_line_alignment_and_escaped_pipes():
 def test_html_escapes_text_and_embeds_images(tmp_path):
     png = tmp_path / "f.png"
     png.write_bytes(b"\x89PNG\r\n\x1a\nfake")
-    html = to_html([Heading(2, "A & B"), Para("<script> `code` **bold**"),
-                    Figure(Path("f.png"), "cap <1>")], "t", tmp_path)
+    html = to_html(
+        [Heading(2, "A & B"), Para("<script> `code` **bold**"), Figure(Path("f.png"), "cap <1>")],
+        "t",
+        tmp_path,
+    )
     assert "<script>" not in html and "&lt;script&gt;" in html
     assert "<code>code</code>" in html and "<b>bold</b>" in html
     assert 'id="a-b"' in html and 'href="#a-b"' in html

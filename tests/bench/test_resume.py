@@ -1,5 +1,6 @@
 """A real `python -m bench run` killed mid-suite keeps every finished job; --resume completes
 it with each job exactly once. (Real scenarios, the quick suite, SIGKILL to the parent.)"""
+
 from __future__ import annotations
 
 import os
@@ -29,7 +30,9 @@ def _processes_mentioning(text: str) -> list[int]:
     for d in Path("/proc").iterdir():
         if d.name.isdigit():
             try:
-                if text in (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace"):
+                if text in (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(
+                    errors="replace"
+                ):
                     pids.append(int(d.name))
             except OSError:
                 pass
@@ -39,7 +42,9 @@ def _processes_mentioning(text: str) -> list[int]:
 def test_kill_then_resume(tmp_path):
     out = tmp_path / "killed-run"
     cmd = [sys.executable, "-m", "bench", "run", "--suite", "quick", "--out", str(out), "--quiet"]
-    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     deadline = time.monotonic() + 90
     ledger = None
     while time.monotonic() < deadline and proc.poll() is None:
@@ -59,14 +64,23 @@ def test_kill_then_resume(tmp_path):
     # every finished job kept all of its rows
     steps = storage.read_table(out, "steps")
     for job in before.itertuples():
-        rows = steps[(steps.solver == job.solver) & (steps["mode"] == job.mode) & (steps.scenario == job.scenario)]
+        rows = steps[
+            (steps.solver == job.solver)
+            & (steps["mode"] == job.mode)
+            & (steps.scenario == job.scenario)
+        ]
         assert len(rows) > 0 and len(rows) == rows["step"].nunique() * job.repeats, job.job_id
     # the worker of the job in flight died with its parent (no orphan keeps running)
     time.sleep(0.5)
     assert _processes_mentioning(str(out)) == []
 
-    res = subprocess.run([sys.executable, "-m", "bench", "run", "--resume", "--out", str(out), "--quiet"],
-                         cwd=REPO, capture_output=True, text=True, timeout=300)
+    res = subprocess.run(
+        [sys.executable, "-m", "bench", "run", "--resume", "--out", str(out), "--quiet"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert res.returncode == 0, res.stderr
     after = _ledger(out)
     assert sorted(after["job_id"]) == sorted(planned)  # each job exactly once
@@ -77,7 +91,9 @@ def test_kill_then_resume(tmp_path):
     assert list(kept["finished"]) == list(before["finished"])
     steps = storage.read_table(out, "steps")
     assert not steps.duplicated(["scenario", "solver", "profile", "mode", "step", "repeat"]).any()
-    assert set(zip(steps.solver, steps["mode"])) == {(j.split("/")[1], j.split("/")[3]) for j in planned}
+    assert set(zip(steps.solver, steps["mode"])) == {
+        (j.split("/")[1], j.split("/")[3]) for j in planned
+    }
     parts = [p for p in (out / "steps.parquet").iterdir() if not p.name.startswith(".")]
     assert len(parts) == len(planned)
     meta = pd.read_json(out / "meta.json", typ="series")
@@ -87,7 +103,9 @@ def test_kill_then_resume(tmp_path):
 def test_ctrl_c_keeps_finished_jobs_and_says_how_to_resume(tmp_path):
     out = tmp_path / "interrupted-run"
     cmd = [sys.executable, "-m", "bench", "run", "--suite", "quick", "--out", str(out), "--quiet"]
-    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     deadline = time.monotonic() + 90
     while time.monotonic() < deadline and proc.poll() is None:
         ledger = _ledger(out)

@@ -1,4 +1,5 @@
 """bench.runner with the fake scenario API: file schemas, crash / hang isolation, resume rules."""
+
 from __future__ import annotations
 
 import json
@@ -9,7 +10,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from bench import storage
-from bench.runner import RunError, RunOptions, Runner
+from bench.errors import RunError
+from bench.runner import Runner, RunOptions
 from bench.suites import Job
 
 from .fakes import FakeAPI, FakeScenario, registered
@@ -21,8 +23,17 @@ def make_runner(out, jobs, api=None, **opts):
     api = api or FakeAPI(steps=STEPS)
     names = sorted({j.scenario for j in jobs})
     scen = {n: api.load(n) for n in names}
-    opts = {"repeats": 2, "warmup_steps": 3, "pass_budget": 0.0, "timeout": 30.0, "quiet": True, **opts}
-    return Runner(out, "custom", jobs, scen, RunOptions(**opts), api, argv=["test"], log=lambda m: None)
+    opts = {
+        "repeats": 2,
+        "warmup_steps": 3,
+        "pass_budget": 0.0,
+        "timeout": 30.0,
+        "quiet": True,
+        **opts,
+    }
+    return Runner(
+        out, "custom", jobs, scen, RunOptions(**opts), api, argv=["test"], log=lambda m: None
+    )
 
 
 def jobs_for(solvers_, modes=("replay", "closed_loop"), scenario="fake_a", profile="mid"):
@@ -63,9 +74,27 @@ def test_file_schemas(finished_run):
     assert {"step", "q_0", "u_2", "path_error", "fallback", "status"} <= set(traj.columns)
     assert traj["status"].map(type).eq(str).all()  # enums stored as their text value
     meta = json.loads((out / "meta.json").read_text())
-    for key in ("command", "started", "finished", "seeds", "git_commit", "git_dirty", "python", "platform",
-                "cpu_model", "cpu_count", "blas", "packages", "solvers", "profiles", "repeats", "scenarios",
-                "timing_notes", "plan", "outcomes"):
+    for key in (
+        "command",
+        "started",
+        "finished",
+        "seeds",
+        "git_commit",
+        "git_dirty",
+        "python",
+        "platform",
+        "cpu_model",
+        "cpu_count",
+        "blas",
+        "packages",
+        "solvers",
+        "profiles",
+        "repeats",
+        "scenarios",
+        "timing_notes",
+        "plan",
+        "outcomes",
+    ):
         assert key in meta, key
     assert meta["finished"] is not None and meta["outcomes"] == {"done": len(jobs)}
     assert meta["plan"]["jobs"] == [j.job_id for j in jobs]
@@ -110,22 +139,40 @@ def test_problems_and_runs(finished_run):
 def test_resume_of_a_finished_run_runs_nothing_and_rejects_another_plan(finished_run):
     out, jobs, _ = finished_run
     with registered():
-        res = Runner(out, "custom", jobs, {"fake_a": FakeAPI().load("fake_a")},
-                     RunOptions(repeats=2, warmup_steps=3, pass_budget=0.0, quiet=True), FakeAPI(steps=STEPS),
-                     argv=["test"], resume=True, log=lambda m: None).run()
+        res = Runner(
+            out,
+            "custom",
+            jobs,
+            {"fake_a": FakeAPI().load("fake_a")},
+            RunOptions(repeats=2, warmup_steps=3, pass_budget=0.0, quiet=True),
+            FakeAPI(steps=STEPS),
+            argv=["test"],
+            resume=True,
+            log=lambda m: None,
+        ).run()
         assert res.skipped == len(jobs) and res.outcomes == {}
         with pytest.raises(RunError, match="repeats differs"):
-            Runner(out, "custom", jobs, {"fake_a": FakeAPI().load("fake_a")},
-                   RunOptions(repeats=3, warmup_steps=3, pass_budget=0.0, quiet=True), FakeAPI(steps=STEPS),
-                   argv=["test"], resume=True, log=lambda m: None).run()
+            Runner(
+                out,
+                "custom",
+                jobs,
+                {"fake_a": FakeAPI().load("fake_a")},
+                RunOptions(repeats=3, warmup_steps=3, pass_budget=0.0, quiet=True),
+                FakeAPI(steps=STEPS),
+                argv=["test"],
+                resume=True,
+                log=lambda m: None,
+            ).run()
     assert len(storage.read_table(out, "jobs")) == len(jobs)
     meta = json.loads((out / "meta.json").read_text())
     assert len(meta["resumed"]) >= 1
 
 
 def test_misbehaving_solvers_are_recorded_and_the_suite_goes_on(tmp_path):
-    jobs = jobs_for(["fake-exit", "fake-segfault", "fake-hang", "fake-badsettings"], modes=("replay",))
-    jobs += [Job("fake_b", "replay", "mid", "fake-exit")]           # a second job after a crash
+    jobs = jobs_for(
+        ["fake-exit", "fake-segfault", "fake-hang", "fake-badsettings"], modes=("replay",)
+    )
+    jobs += [Job("fake_b", "replay", "mid", "fake-exit")]  # a second job after a crash
     jobs += [Job(sc, "replay", "mid", "fake-exact") for sc in ("fake_a", "fake_b")]
     t0 = time.monotonic()
     with registered():
@@ -182,11 +229,20 @@ def test_resume_refuses_a_changed_scenario_file(tmp_path):
 
     def runner(resume):
         sc = {"fake_a": FakeScenario("fake_a", 4, source=str(src))}
-        return Runner(tmp_path / "out", "custom", jobs, sc, RunOptions(repeats=1, quiet=True), api,
-                      argv=["test"], resume=resume, log=lambda m: None)
+        return Runner(
+            tmp_path / "out",
+            "custom",
+            jobs,
+            sc,
+            RunOptions(repeats=1, quiet=True),
+            api,
+            argv=["test"],
+            resume=resume,
+            log=lambda m: None,
+        )
 
     assert runner(False).run().outcomes == {"done": 1}
-    assert runner(True).run().skipped == 1          # unchanged: fine
+    assert runner(True).run().skipped == 1  # unchanged: fine
     src.write_text("version 2")
     with pytest.raises(RunError, match="scenario 'fake_a' changed"):
         runner(True).run()

@@ -1,4 +1,5 @@
 """bench.storage: schemas, atomic parts, reading folders back, the ledger."""
+
 from __future__ import annotations
 
 import math
@@ -12,9 +13,20 @@ from bench import storage
 
 def _job_row(job_id="s/a/mid/replay", outcome="done"):
     sc, so, pr, md = job_id.split("/")
-    return {"job_id": job_id, "scenario": sc, "solver": so, "profile": pr, "mode": md, "outcome": outcome,
-            "message": "", "wall_time": 1.5, "repeats": 5, "worker_pid": 123, "timing": True,
-            "finished": "2025-01-01T00:00:00+00:00"}
+    return {
+        "job_id": job_id,
+        "scenario": sc,
+        "solver": so,
+        "profile": pr,
+        "mode": md,
+        "outcome": outcome,
+        "message": "",
+        "wall_time": 1.5,
+        "repeats": 5,
+        "worker_pid": 123,
+        "timing": True,
+        "finished": "2025-01-01T00:00:00+00:00",
+    }
 
 
 def test_ledger_roundtrip_replaces_not_duplicates(tmp_path):
@@ -31,17 +43,44 @@ def test_ledger_roundtrip_replaces_not_duplicates(tmp_path):
 
 
 def test_parts_are_atomic_and_read_back_as_one_table(tmp_path):
-    steps = pd.DataFrame([{
-        "scenario": "s", "solver": "a", "profile": "mid", "mode": "replay", "step": k, "repeat": 0,
-        "status": "optimal", "setup_time": 0.0, "solve_time": 1e-6, "iterations": math.nan, "u": [0.1, 0.2],
-        "err_u": 0.0, "obj_gap": 0.0, "eq_residual": 0.0, "bound_violation": 0.0, "stationarity": 0.0,
-        "passed": True, "fallback": False, "network_time": math.nan, "raw_status": "solved",
-        "info_times": "{}"} for k in range(3)])
+    steps = pd.DataFrame(
+        [
+            {
+                "scenario": "s",
+                "solver": "a",
+                "profile": "mid",
+                "mode": "replay",
+                "step": k,
+                "repeat": 0,
+                "status": "optimal",
+                "setup_time": 0.0,
+                "solve_time": 1e-6,
+                "iterations": math.nan,
+                "u": [0.1, 0.2],
+                "err_u": 0.0,
+                "obj_gap": 0.0,
+                "eq_residual": 0.0,
+                "bound_violation": 0.0,
+                "stationarity": 0.0,
+                "passed": True,
+                "fallback": False,
+                "network_time": math.nan,
+                "raw_status": "solved",
+                "info_times": "{}",
+            }
+            for k in range(3)
+        ]
+    )
     storage.write_part(tmp_path, "steps", "s/a/mid/replay", steps)
-    storage.write_part(tmp_path, "steps", "s/b/mid/replay", steps.assign(solver="b", u=[[], [1.0], [2.0]]))
+    storage.write_part(
+        tmp_path, "steps", "s/b/mid/replay", steps.assign(solver="b", u=[[], [1.0], [2.0]])
+    )
     storage.write_part(tmp_path, "steps", "s/a/mid/replay", steps)  # rewrite: replaces
     folder = tmp_path / "steps.parquet"
-    assert sorted(p.name for p in folder.iterdir()) == ["s__a__mid__replay.parquet", "s__b__mid__replay.parquet"]
+    assert sorted(p.name for p in folder.iterdir()) == [
+        "s__a__mid__replay.parquet",
+        "s__b__mid__replay.parquet",
+    ]
     via_pandas = pd.read_parquet(folder)
     via_storage = storage.read_table(tmp_path, "steps")
     assert len(via_pandas) == len(via_storage) == 6
@@ -61,8 +100,15 @@ def test_schema_is_enforced(tmp_path):
 
 def test_trajectory_parts_with_different_columns_are_unified(tmp_path):
     keys = {"scenario": "s", "solver": "a", "profile": "mid", "mode": "closed_loop"}
-    storage.write_part(tmp_path, "trajectories", "p1", pd.DataFrame([{**keys, "step": 0, "q_0": 1.0, "q_1": 2.0}]))
-    storage.write_part(tmp_path, "trajectories", "p2", pd.DataFrame([{**keys, "step": 0, "q_0": 1.0, "q_1": 2.0, "q_2": 3.0}]))
+    storage.write_part(
+        tmp_path, "trajectories", "p1", pd.DataFrame([{**keys, "step": 0, "q_0": 1.0, "q_1": 2.0}])
+    )
+    storage.write_part(
+        tmp_path,
+        "trajectories",
+        "p2",
+        pd.DataFrame([{**keys, "step": 0, "q_0": 1.0, "q_1": 2.0, "q_2": 3.0}]),
+    )
     df = storage.read_table(tmp_path, "trajectories")
     assert len(df) == 2 and "q_2" in df and df["q_2"].isna().sum() == 1
 
@@ -73,5 +119,8 @@ def test_unwritten_table_reads_empty_with_schema(tmp_path):
 
 
 def test_part_names_are_safe():
-    assert storage.part_name("case_i/qpsolvers-daqp/mid/replay") == "case_i__qpsolvers-daqp__mid__replay.parquet"
+    assert (
+        storage.part_name("case_i/qpsolvers-daqp/mid/replay")
+        == "case_i__qpsolvers-daqp__mid__replay.parquet"
+    )
     assert "/" not in storage.part_name("a b/c:d/e/f")

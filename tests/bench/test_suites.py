@@ -1,11 +1,13 @@
 """bench.suites: suite data and resolution of a selection into jobs."""
+
 from __future__ import annotations
 
 import pytest
 
 import solvers
 from bench import suites
-from bench.suites import Job, SelectionError, resolve
+from bench.errors import SelectionError
+from bench.suites import Job, resolve
 
 PAPER_SCENARIOS = ["case_i", "case_i_free", "case_ii", "case_ii_free"]
 
@@ -23,8 +25,14 @@ def test_paper_suite_is_every_available_solver_on_four_scenarios_both_modes_prof
 
 
 def test_overrides_and_comma_lists_and_all_profiles():
-    jobs = resolve("paper", scenarios=["case_i"], solver_names=["reference,reference"], profiles=["all"],
-                   modes=["replay"], valid_scenarios=PAPER_SCENARIOS)
+    jobs = resolve(
+        "paper",
+        scenarios=["case_i"],
+        solver_names=["reference,reference"],
+        profiles=["all"],
+        modes=["replay"],
+        valid_scenarios=PAPER_SCENARIOS,
+    )
     assert [j.profile for j in jobs] == sorted(solvers.profiles())
     assert {j.job_id.split("/")[1] for j in jobs} == {"reference"}
 
@@ -36,13 +44,16 @@ def test_quick_suite_skips_its_unavailable_solvers_only():
     assert names == set(suites.SUITES["quick"].solvers) & set(solvers.available())
 
 
-@pytest.mark.parametrize("kwargs, pattern", [
-    ({"suite": "nope"}, r"unknown suite 'nope'; valid: paper, quick"),
-    ({"scenarios": ["case_x"]}, r"unknown scenario 'case_x'; valid: case_i, case_i_free"),
-    ({"solver_names": ["nosuch"]}, r"unknown solver 'nosuch'; valid: .*reference"),
-    ({"profiles": ["ultra"]}, r"unknown profile 'ultra'; valid: default, high, low, mid"),
-    ({"modes": ["open_loop"]}, r"unknown mode 'open_loop'; valid: replay, closed_loop"),
-])
+@pytest.mark.parametrize(
+    "kwargs, pattern",
+    [
+        ({"suite": "nope"}, r"unknown suite 'nope'; valid: paper, quick"),
+        ({"scenarios": ["case_x"]}, r"unknown scenario 'case_x'; valid: case_i, case_i_free"),
+        ({"solver_names": ["nosuch"]}, r"unknown solver 'nosuch'; valid: .*reference"),
+        ({"profiles": ["ultra"]}, r"unknown profile 'ultra'; valid: default, high, low, mid"),
+        ({"modes": ["open_loop"]}, r"unknown mode 'open_loop'; valid: replay, closed_loop"),
+    ],
+)
 def test_unknown_names_list_the_valid_ones(kwargs, pattern):
     with pytest.raises(SelectionError, match=pattern):
         resolve(**{"valid_scenarios": PAPER_SCENARIOS, **kwargs})
@@ -51,7 +62,10 @@ def test_unknown_names_list_the_valid_ones(kwargs, pattern):
 def test_unavailable_solver_says_why():
     solvers.register_unavailable("ghost-solver", "library ghost not installed")
     try:
-        with pytest.raises(SelectionError, match="'ghost-solver' is not available here: library ghost not installed"):
+        with pytest.raises(
+            SelectionError,
+            match="'ghost-solver' is not available here: library ghost not installed",
+        ):
             resolve("paper", solver_names=["ghost-solver"], valid_scenarios=PAPER_SCENARIOS)
     finally:
         solvers.unregister("ghost-solver")

@@ -1,4 +1,5 @@
 """bench.worker in-process: the timing protocol (warm-up, resets, passes) and step rows."""
+
 from __future__ import annotations
 
 import gc
@@ -22,7 +23,9 @@ class Counting(Solver):
 
     def _solve(self, qp):
         Counting.log.append("solve-gc-off" if not gc.isenabled() else "solve-gc-on")
-        return Solution(Status.OPTIMAL, u=solvers.solve(qp, "reference").u, solve_time=1e-6, setup_time=0.0)
+        return Solution(
+            Status.OPTIMAL, u=solvers.solve(qp, "reference").u, solve_time=1e-6, setup_time=0.0
+        )
 
 
 def _sequence(n=6):
@@ -35,10 +38,14 @@ def test_replay_protocol_warmup_then_reset_before_each_timed_pass():
     seq = _sequence(6)
     Counting.log = []
     with registered(Counting):
-        res = worker.run_replay(Job("fake_a", "replay", "mid", "counting"), seq,
-                                worker.JobSettings(repeats=3, warmup_steps=2, pass_budget=0))
+        res = worker.run_replay(
+            Job("fake_a", "replay", "mid", "counting"),
+            seq,
+            worker.JobSettings(repeats=3, warmup_steps=2, pass_budget=0),
+        )
     log = Counting.log
-    # made (reset in __init__), 2 untimed warm-up solves with gc on, reset, then 3 x (reset + 6 solves, gc off)
+    # made (reset in __init__), 2 untimed warm-up solves with gc on, reset,
+    # then 3 x (reset + 6 solves, gc off)
     assert log[:4] == ["reset", "solve-gc-on", "solve-gc-on", "reset"]
     timed = log[4:]
     assert timed == (["reset"] + ["solve-gc-off"] * 6) * 3
@@ -53,7 +60,9 @@ def test_warmup_is_a_prefix_by_default_and_the_whole_sequence_on_request():
         Counting.log = []
         kw = {} if warm is None else {"warmup_steps": warm}
         with registered(Counting):
-            res = worker.run_replay(Job("fake_a", "replay", "mid", "counting"), seq, worker.JobSettings(repeats=1, **kw))
+            res = worker.run_replay(
+                Job("fake_a", "replay", "mid", "counting"), seq, worker.JobSettings(repeats=1, **kw)
+            )
         assert Counting.log[: expected + 2] == ["reset"] + ["solve-gc-on"] * expected + ["reset"]
         assert res.info["warmup_steps"] == expected
 
@@ -75,8 +84,13 @@ def test_closed_loop_records_its_own_problems_with_reference_answers():
     sc = api.load("fake_b")
     seq = _sequence(5)
     with registered():
-        res = worker.run_closed_loop(Job("fake_b", "closed_loop", "mid", "fake-wrong"), api, sc, seq,
-                                     worker.JobSettings(warmup_steps=1))
+        res = worker.run_closed_loop(
+            Job("fake_b", "closed_loop", "mid", "fake-wrong"),
+            api,
+            sc,
+            seq,
+            worker.JobSettings(warmup_steps=1),
+        )
     assert len(res.problems) == 5 and set(res.problems["source"]) == {"fake-wrong"}
     assert (res.problems["ref_status"] == "optimal").all()
     assert len(res.trajectories) == 5 and res.runs["steps"].iloc[0] == 5

@@ -40,20 +40,20 @@ def write(tmp_path, text, name="s.toml"):
 @pytest.mark.parametrize(
     "text, key",
     [
-        ("colour = 3\n", "colour"),                                          # unknown key
-        ("[robot]\nwheels = 4\n", "robot.wheels"),                           # unknown sub-key
-        ("[control]\nstep_s = \"fast\"\n", "control.step_s"),                # wrong type
-        ("[control]\nstep_s = -0.05\n", "control.step_s"),                   # impossible value
+        ("colour = 3\n", "colour"),  # unknown key
+        ("[robot]\nwheels = 4\n", "robot.wheels"),  # unknown sub-key
+        ('[control]\nstep_s = "fast"\n', "control.step_s"),  # wrong type
+        ("[control]\nstep_s = -0.05\n", "control.step_s"),  # impossible value
         ("[robot]\nlink_lengths_mm = [400.0, 0.0, 250.0]\n", "robot.link_lengths_mm"),
-        ("[initial]\nq_deg = [80.0, -80.0]\n", "initial.q_deg"),             # wrong length
-        ("[initial]\nq_deg = [80.0, -80.0, 200.0]\n", "initial.q_deg"),      # outside joint limits
-        ("[path]\nvelocity_mm_s = [-200.0, 0.0]\n", "path"),                 # leaves the reach
-        ("[weighting]\npolicy = \"magic\"\n", "weighting.policy"),
-        ("[control]\nfallback = \"pray\"\n", "control.fallback"),
+        ("[initial]\nq_deg = [80.0, -80.0]\n", "initial.q_deg"),  # wrong length
+        ("[initial]\nq_deg = [80.0, -80.0, 200.0]\n", "initial.q_deg"),  # outside joint limits
+        ("[path]\nvelocity_mm_s = [-200.0, 0.0]\n", "path"),  # leaves the reach
+        ('[weighting]\npolicy = "magic"\n', "weighting.policy"),
+        ('[control]\nfallback = "pray"\n', "control.fallback"),
         ("[[obstacles]]\ncentre_mm = [1.0, 2.0]\n", "obstacles[0].radius_mm"),  # missing key
         ("[[obstacles]]\ncentre_mm = [1.0, 2.0]\nradius_mm = -5.0\n", "obstacles[0].radius_mm"),
         ("[robot]\nmax_velocity_deg_s = [30.0, nan, 30.0]\n", "robot.max_velocity_deg_s"),  # NaN
-        ("[control]\naccept_tolerance = inf\n", "control.accept_tolerance"),               # infinite
+        ("[control]\naccept_tolerance = inf\n", "control.accept_tolerance"),  # infinite
     ],
 )
 def test_malformed_scenario_is_refused_naming_file_key_value(tmp_path, text, key):

@@ -25,8 +25,12 @@ def skfuzzy_system(rules):
     for lab, abc in zip(rules.output_labels, rules.output_mf):
         out[lab] = fuzz.trimf(out.universe, abc)
     rule_list = [
-        ctrl.Rule(cd[rules.input_labels[r]] & scd[rules.input_labels[c]], out[rules.output_labels[rules.table[r, c]]])
-        for r in range(len(rules.input_labels)) for c in range(len(rules.input_labels))
+        ctrl.Rule(
+            cd[rules.input_labels[r]] & scd[rules.input_labels[c]],
+            out[rules.output_labels[rules.table[r, c]]],
+        )
+        for r in range(len(rules.input_labels))
+        for c in range(len(rules.input_labels))
     ]
     return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rule_list))
 
@@ -66,11 +70,16 @@ def test_table_is_monotone():
     # Reconstruction property (docs/MODEL.md gap 5): the output never increases as either
     # input decreases. Output labels are ordered NL..VPL in the file.
     order = {lab: i for i, lab in enumerate(RULES.output_labels)}
-    cols = [RULES.input_labels.index(l) for l in ("PL", "PS", "Z", "NS", "NL")]
+    cols = [RULES.input_labels.index(lab) for lab in ("PL", "PS", "Z", "NS", "NL")]
     rows = cols
     T = RULES.table[np.ix_(rows, cols)]
     assert (np.diff(T, axis=0) <= 0).all() and (np.diff(T, axis=1) <= 0).all()
-    assert RULES.output_labels[RULES.table[RULES.input_labels.index("PL"), RULES.input_labels.index("PL")]] == "VPL"
+    assert (
+        RULES.output_labels[
+            RULES.table[RULES.input_labels.index("PL"), RULES.input_labels.index("PL")]
+        ]
+        == "VPL"
+    )
     assert order["VPL"] > order["Z"]
 
 
@@ -82,11 +91,19 @@ def test_strongest_inputs_give_largest_capability():
 @pytest.mark.parametrize(
     "edit, key",
     [
-        (lambda t: t.replace('PL = [0.5, 1.0, 1.0]', 'PL = [0.5, 1.0]'), "input.PL"),
-        (lambda t: t.replace('NL = ["Z", "Z", "Z", "Z", "Z"]', 'NL = ["Z", "Z", "Z", "Z", "HUGE"]'), "rules.NL"),
-        (lambda t: t.replace('universe = [-16.0, 16.0]', 'universe = [16.0, -16.0]'), "output.universe"),
-        (lambda t: t.replace('[rules]', '[rulez]'), "rules"),
-        (lambda t: t.replace('Z  = [-0.5, 0.0, 0.5]', 'Z  = [0.5, 0.0, -0.5]'), "input.Z"),
+        (lambda t: t.replace("PL = [0.5, 1.0, 1.0]", "PL = [0.5, 1.0]"), "input.PL"),
+        (
+            lambda t: t.replace(
+                'NL = ["Z", "Z", "Z", "Z", "Z"]', 'NL = ["Z", "Z", "Z", "Z", "HUGE"]'
+            ),
+            "rules.NL",
+        ),
+        (
+            lambda t: t.replace("universe = [-16.0, 16.0]", "universe = [16.0, -16.0]"),
+            "output.universe",
+        ),
+        (lambda t: t.replace("[rules]", "[rulez]"), "rules"),
+        (lambda t: t.replace("Z  = [-0.5, 0.0, 0.5]", "Z  = [0.5, 0.0, -0.5]"), "input.Z"),
     ],
 )
 def test_malformed_rules_file_names_key(tmp_path, edit, key):

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from scenarios.kinematics import PlanarArm, split_displacements
 
@@ -25,7 +26,9 @@ def test_paper_case_i_start_point():
 @given(angles)
 def test_jacobian_matches_finite_differences(q):
     h = 1e-6
-    fd = np.stack([(ARM.forward(q + h * e) - ARM.forward(q - h * e)) / (2 * h) for e in np.eye(3)], axis=1)
+    fd = np.stack(
+        [(ARM.forward(q + h * e) - ARM.forward(q - h * e)) / (2 * h) for e in np.eye(3)], axis=1
+    )
     np.testing.assert_allclose(ARM.jacobian(q), fd, atol=1e-8)
 
 

@@ -2,7 +2,8 @@ import dataclasses
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import scenarios
 from scenarios.proximity import Proximity, proximity
@@ -27,13 +28,20 @@ def test_dexterity_weights_monotone_and_bounded(q1, q2):
 
 
 def test_dexterity_is_ratio_of_orthogonal_to_tangential():
-    np.testing.assert_allclose(dexterity(np.array([2.0, -1.0, 0.0]), np.array([1.0, 3.0, 1.0])), [0.5, 3.0, np.inf])
+    np.testing.assert_allclose(
+        dexterity(np.array([2.0, -1.0, 0.0]), np.array([1.0, 3.0, 1.0])), [0.5, 3.0, np.inf]
+    )
 
 
 def fake_prox(danger, cd, direction):
-    n = len(direction)
     cd = np.asarray(cd, float)
-    return Proximity(np.where(danger, 0.01, 1.0), np.asarray(danger), np.asarray(direction, float), cd, cd.sum(axis=0))
+    return Proximity(
+        np.where(danger, 0.01, 1.0),
+        np.asarray(danger),
+        np.asarray(direction, float),
+        cd,
+        cd.sum(axis=0),
+    )
 
 
 TANG, ORTH = np.array([1.0, 1.0, 1.0]), np.array([0.5, 0.2, 0.8])
@@ -44,7 +52,9 @@ def test_no_danger_uses_dexterity_and_zero_targets():
     w = weigh(fake_prox([False] * 3, np.zeros((3, 3)), [1, 1, 1]), TANG, ORTH, LB, UB, SETTINGS)
     assert w.redundant_joint == -1
     np.testing.assert_allclose(w.uhat, 0)
-    np.testing.assert_allclose(w.G, dexterity_weights(dexterity(TANG, ORTH), SETTINGS.dexterity_floor))
+    np.testing.assert_allclose(
+        w.G, dexterity_weights(dexterity(TANG, ORTH), SETTINGS.dexterity_floor)
+    )
 
 
 def test_most_capable_joint_is_chosen_with_target_at_the_safe_bound():
@@ -56,8 +66,14 @@ def test_most_capable_joint_is_chosen_with_target_at_the_safe_bound():
     assert np.isnan(w.gamma_star[2])  # joint 2 cannot move link 2's clearance (step 2)
     g = eq13(w.gamma_star[1], SETTINGS.G_min, SETTINGS.Y_max)
     assert w.G[1] == pytest.approx(1 / g)  # inverted_eq13 policy of the shipped scenarios
-    lit = weigh(fake_prox([False, False, True], cd, [1, -1, 1]), TANG, ORTH, LB, UB,
-                dataclasses.replace(SETTINGS, policy="paper_literal"))
+    lit = weigh(
+        fake_prox([False, False, True], cd, [1, -1, 1]),
+        TANG,
+        ORTH,
+        LB,
+        UB,
+        dataclasses.replace(SETTINGS, policy="paper_literal"),
+    )
     assert lit.G[1] == pytest.approx(g)
 
 
@@ -77,8 +93,14 @@ def test_ties_go_to_smaller_dexterity_measure():
 
 def test_dexterity_only_policy_never_avoids():
     cd = [[0, 0, 0], [0, 0, 0], [0.002, 0.004, 0.0]]
-    w = weigh(fake_prox([False, False, True], cd, [1, 1, 1]), TANG, ORTH, LB, UB,
-              dataclasses.replace(SETTINGS, policy="dexterity_only"))
+    w = weigh(
+        fake_prox([False, False, True], cd, [1, 1, 1]),
+        TANG,
+        ORTH,
+        LB,
+        UB,
+        dataclasses.replace(SETTINGS, policy="dexterity_only"),
+    )
     assert w.redundant_joint == -1 and not w.uhat.any()
 
 
@@ -94,6 +116,7 @@ def test_proximity_direction_and_distal_joints():
         dq = np.zeros(3)
         dq[j] = np.radians(1) * p.direction[j]
         from scenarios.proximity import clearances
+
         better = clearances(sc.arm, q + dq, sc.obstacles).sum() - p.clearance.sum()
         worse = clearances(sc.arm, q - dq, sc.obstacles).sum() - p.clearance.sum()
         assert better >= worse

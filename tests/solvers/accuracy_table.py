@@ -3,10 +3,12 @@
     python -m tests.solvers.accuracy_table [--seed 0] [--profiles mid,high]
 
 One Markdown table: solver, then per profile the worst max|u - u_ref| over the feasible
-problems it solved (the problem set, and ``control_sequence`` through one solver), the feasible problems it did not solve (status), and whether every
+problems it solved (the problem set, and ``control_sequence`` through one solver), the
+feasible problems it did not solve (status), and whether every
 infeasible problem came back without a vector. Source of the figures in
 ``tests/solvers/solver_table.py`` and ``docs/SOLVERS.md``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -17,7 +19,7 @@ import numpy as np
 
 import solvers
 from solvers import StepQP
-from tests.solvers.problem_set import control_sequence, feasible_problems, infeasible_problems
+from solvers.problems import control_sequence, feasible_problems, infeasible_problems
 from tests.solvers.solver_table import covered
 
 
@@ -62,17 +64,27 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     profs = args.profiles.split(",")
     warnings.simplefilter("ignore")
-    print("| solver | " + " | ".join(f"{p} max err | {p} unsolved" for p in profs) + " | infeasible ok |")
+    print(
+        "| solver | "
+        + " | ".join(f"{p} max err | {p} unsolved" for p in profs)
+        + " | infeasible ok |"
+    )
     print("|---" * (1 + 2 * len(profs)) + "|---|")
     for name in covered():
         cells, all_wrong = [], set()
         for p in profs:
             worst, unsolved, wrong = measure(name, p, args.seed)
-            shown = ", ".join(unsolved[:3]) + (f" and {len(unsolved) - 3} more" if len(unsolved) > 3 else "")
+            shown = ", ".join(unsolved[:3]) + (
+                f" and {len(unsolved) - 3} more" if len(unsolved) > 3 else ""
+            )
             cells += [f"{worst:.1e}", shown or "-"]
             all_wrong.update(wrong)
-        print(f"| {name} | " + " | ".join(cells) + f" | {'yes' if not all_wrong else 'NO: ' + ', '.join(sorted(all_wrong))} |",
-              flush=True)
+        print(
+            f"| {name} | "
+            + " | ".join(cells)
+            + f" | {'yes' if not all_wrong else 'NO: ' + ', '.join(sorted(all_wrong))} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

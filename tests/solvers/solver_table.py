@@ -1,43 +1,72 @@
 """Which registered solvers the adapter tests cover, and what each is held to.
 
-Every number here was measured on ``problem_set.feasible_problems(0)`` (see
+Every number here was measured on ``solvers.problems.feasible_problems(0)`` (see
 ``python -m tests.solvers.accuracy_table``) and is written down, with the reason, so
 that a solver that cannot reach 1e-6 at its ``mid`` profile is named rather than
 silently loosened; the bound is a little above the measurement, so a regression still
 fails.
 """
+
 from __future__ import annotations
 
 import solvers
 
-#: modules whose solvers these tests own (the networks are tested elsewhere)
-OWN_MODULES = frozenset({
-    "solvers.reference", "solvers.osqp_solver", "solvers.casadi_solver",
-    "solvers.cvxpy_solver", "solvers.qpsolvers_solver",
-})
+#: solver families these tests own (the networks are tested elsewhere)
+OWN_FAMILIES = ("exact", "library")
 
 #: accuracy every solver must reach at its ``mid`` profile unless listed below
 MID_TOL = 1.0e-6
 
 #: solver -> (bound at ``mid``, measured worst max|u - u_ref|, why it misses 1e-6)
 MID_LIMITS: dict[str, tuple[float, float, str]] = {
-    "casadi-ipopt": (5e-5, 1.4e-5, "interior point: tol 1e-6 on the scaled KKT error leaves u ~1e-5 off a weakly active bound"),
-    "casadi-proxqp": (2e-3, 4.0e-4, "ProxQP's eps_abs bounds its residuals, not the error in u (SOLVER-FACTS)"),
-    "cvxpy-clarabel": (5e-5, 1.4e-5, "interior point: gap 1e-6 leaves u ~1e-5 off a weakly active bound"),
+    "casadi-ipopt": (
+        5e-5,
+        1.4e-5,
+        "interior point: tol 1e-6 on the scaled KKT error leaves u ~1e-5 off a weakly active bound",
+    ),
+    "casadi-proxqp": (
+        2e-3,
+        4.0e-4,
+        "ProxQP's eps_abs bounds its residuals, not the error in u (SOLVER-FACTS)",
+    ),
+    "cvxpy-clarabel": (
+        5e-5,
+        1.4e-5,
+        "interior point: gap 1e-6 leaves u ~1e-5 off a weakly active bound",
+    ),
     "cvxpy-cvxopt": (3e-3, 6.8e-4, "CVXOPT's abstol/feastol 1e-6 on the conic form CVXPY gives it"),
-    "cvxpy-ecos": (1e-3, 3.2e-4, "CVXPY hands ECOS the QP as an SOCP; the interior point stops ~3e-4 off"),
+    "cvxpy-ecos": (
+        1e-3,
+        3.2e-4,
+        "CVXPY hands ECOS the QP as an SOCP; the interior point stops ~3e-4 off",
+    ),
     "cvxpy-piqp": (2e-5, 4.1e-6, "interior point: residuals 1e-6 leave u ~4e-6 off"),
-    "cvxpy-proxqp": (1e-3, 1.1e-5, "ProxQP's eps_abs bounds its residuals, not the error in u (2.5e-4 seen on other data)"),
-    "qpsolvers-clarabel": (5e-5, 1.4e-5, "interior point: gap 1e-6 leaves u ~1e-5 off a weakly active bound"),
+    "cvxpy-proxqp": (
+        1e-3,
+        1.1e-5,
+        "ProxQP's eps_abs bounds its residuals, not the error in u (2.5e-4 seen on other data)",
+    ),
+    "qpsolvers-clarabel": (
+        5e-5,
+        1.4e-5,
+        "interior point: gap 1e-6 leaves u ~1e-5 off a weakly active bound",
+    ),
     "qpsolvers-cvxopt": (1e-4, 2.3e-5, "interior point; abstol/feastol 1e-6"),
     "qpsolvers-ecos": (2e-3, 4.1e-4, "ECOS (SOCP interior point) stops ~4e-4 off"),
     "qpsolvers-piqp": (2e-5, 4.1e-6, "interior point: residuals 1e-6 leave u ~4e-6 off"),
-    "qpsolvers-proxqp": (1e-3, 9.6e-6, "ProxQP's eps_abs bounds its residuals, not the error in u (2.5e-4 seen on other data)"),
+    "qpsolvers-proxqp": (
+        1e-3,
+        9.6e-6,
+        "ProxQP's eps_abs bounds its residuals, not the error in u (2.5e-4 seen on other data)",
+    ),
 }
 
 #: (solver, profile) that fails outright on the first problem of the set, and why
 PROFILE_FAILS: dict[tuple[str, str], str] = {
-    ("cvxpy-cvxopt", "high"): "CVXOPT stops with status 'unknown' short of abstol/feastol 1e-9 on CVXPY's conic form",
+    (
+        "cvxpy-cvxopt",
+        "high",
+    ): "CVXOPT stops with status 'unknown' short of abstol/feastol 1e-9 on CVXPY's conic form",
 }
 
 _RANK_DEFICIENT = frozenset({"n3_repeated_row", "n7_dependent_row"})
@@ -45,18 +74,18 @@ _RANK_DEFICIENT = frozenset({"n3_repeated_row", "n7_dependent_row"})
 #: solver -> feasible problems on which an honest failure (any non-success status) is
 #: the known outcome; a correct answer is accepted too, a wrong one never.
 MAY_FAIL: dict[str, frozenset[str]] = {
-    "casadi-qrqp": _RANK_DEFICIENT,    # "Failed to calculate search direction"
-    "casadi-daqp": _RANK_DEFICIENT,    # daqp exit flag 0 through CasADi's interface
-    "casadi-ipqp": _RANK_DEFICIENT,    # max_iter on the repeated row
-    "casadi-ipopt": _RANK_DEFICIENT,   # Error_In_Step_Computation below the high profile
+    "casadi-qrqp": _RANK_DEFICIENT,  # "Failed to calculate search direction"
+    "casadi-daqp": _RANK_DEFICIENT,  # daqp exit flag 0 through CasADi's interface
+    "casadi-ipqp": _RANK_DEFICIENT,  # max_iter on the repeated row
+    "casadi-ipopt": _RANK_DEFICIENT,  # Error_In_Step_Computation below the high profile
     "qpsolvers-cvxopt": _RANK_DEFICIENT,  # CVXOPT needs rank(A) = m
     "qpsolvers-ecos": frozenset({"n3_infinite_bounds"}),  # ECOS rejects infinite bounds
 }
 
 
 def covered() -> list[str]:
-    """Registered solvers from ``OWN_MODULES``, sorted."""
-    return [n for n in solvers.available() if solvers.solver_class(n).__module__ in OWN_MODULES]
+    """Registered solvers of ``OWN_FAMILIES``, sorted."""
+    return sorted(n for family in OWN_FAMILIES for n in solvers.names(family=family))
 
 
 def mid_bound(name: str) -> float:

@@ -8,6 +8,7 @@ Infeasible problems must never come back with a vector. A solver made once and f
 slowly varying sequence (warm starts, one re-setup, one infeasible step) must give the
 answers fresh solvers give.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -15,10 +16,17 @@ import pytest
 
 import solvers
 from solvers.kkt import residuals
-from tests.solvers.problem_set import control_sequence, drifting_sequence, feasible_problems, infeasible_problems
+from solvers.problems import (
+    control_sequence,
+    drifting_sequence,
+    feasible_problems,
+    infeasible_problems,
+)
 from tests.solvers.solver_table import MAY_FAIL, MID_LIMITS, PROFILE_FAILS, covered, mid_bound
 
-pytestmark = pytest.mark.filterwarnings("ignore:The default value of raise_error:PendingDeprecationWarning")  # osqp via qpsolvers / CVXPY
+pytestmark = pytest.mark.filterwarnings(
+    "ignore:The default value of raise_error:PendingDeprecationWarning"
+)  # osqp via qpsolvers / CVXPY
 
 SOLVERS = covered()
 FEASIBLE = feasible_problems(0)
@@ -32,8 +40,6 @@ def test_the_library_adapters_are_registered():
     prefixes = {n.split("-")[0] for n in SOLVERS}
     assert {"reference", "osqp", "casadi", "cvxpy", "qpsolvers"} <= prefixes
     assert "casadi-ipopt" in SOLVERS
-    for mod in ("osqp_solver", "casadi_solver", "cvxpy_solver", "qpsolvers_solver"):
-        assert mod not in solvers.unavailable(), solvers.unavailable()[mod]
 
 
 def test_unavailable_plugins_say_why():
@@ -43,26 +49,32 @@ def test_unavailable_plugins_say_why():
 
 
 def test_unreliable_casadi_plugins_still_return_wrong_answers():
-    """casadi_solver.UNRELIABLE keeps plugins out on evidence; once a plugin answers this
+    """solvers.adapters.casadi.UNRELIABLE keeps plugins out on evidence; once a plugin answers this
     problem correctly, the exclusion should be revisited."""
-    from solvers.casadi_solver import UNRELIABLE, _conic_class
+    from solvers.adapters.casadi import UNRELIABLE, conic_class
 
     qp = control_sequence(0)[20]
     ref = solvers.solve(qp, "reference")
     for plugin in UNRELIABLE:
         assert f"casadi-{plugin}" in solvers.unavailable()
-        sol = _conic_class(plugin)(profile="mid").solve(qp)
-        assert sol.ok and np.max(np.abs(sol.u - ref.u)) > 1e-2, f"{plugin} now answers correctly: {sol.status.value}"
+        sol = conic_class(plugin)(profile="mid").solve(qp)
+        assert sol.ok and np.max(np.abs(sol.u - ref.u)) > 1e-2, (
+            f"{plugin} now answers correctly: {sol.status.value}"
+        )
 
 
-def _check_answer(name: str, qp: solvers.StepQP, sol: solvers.Solution, ref: solvers.Solution, tol: float) -> None:
+def _check_answer(
+    name: str, qp: solvers.StepQP, sol: solvers.Solution, ref: solvers.Solution, tol: float
+) -> None:
     err = float(np.max(np.abs(sol.u - ref.u)))
     assert err <= tol, f"{name}: max|u - u_ref| = {err:.2e} > {tol:.0e} (status {sol.status.value})"
     res = residuals(qp, sol.u, active_tol=tol)
     row_norm = float(np.abs(qp.A).sum(axis=1).max()) if qp.m else 1.0
     assert res.equality <= tol * max(1.0, row_norm), f"{name}: equality residual {res.equality:.2e}"
     assert res.bound <= tol, f"{name}: bound violation {res.bound:.2e}"
-    assert res.stationarity <= 10 * tol * max(1.0, 2 * float(qp.G.max())), f"{name}: stationarity {res.stationarity:.2e}"
+    assert res.stationarity <= 10 * tol * max(1.0, 2 * float(qp.G.max())), (
+        f"{name}: stationarity {res.stationarity:.2e}"
+    )
 
 
 @pytest.mark.parametrize("pname,qp", FEASIBLE, ids=[n for n, _ in FEASIBLE])
@@ -71,7 +83,9 @@ def test_feasible_problem_at_mid(name, pname, qp):
     sol = solvers.make(name, "mid").solve(qp)
     assert sol.solve_time >= 0 and sol.setup_time >= 0
     if not sol.ok:
-        assert pname in MAY_FAIL.get(name, ()), f"{name} failed on {pname}: {sol.status.value} {sol.info}"
+        assert pname in MAY_FAIL.get(name, ()), (
+            f"{name} failed on {pname}: {sol.status.value} {sol.info}"
+        )
         return
     _check_answer(name, qp, sol, _REF[pname], mid_bound(name))
 
@@ -93,7 +107,9 @@ def test_listed_limitations_still_hold(name):
 def test_infeasible_problem_never_returns_a_vector(name, pname, qp):
     for profile in ("default", "mid"):
         sol = solvers.make(name, profile).solve(qp)
-        assert not sol.ok and sol.u is None, f"{name}/{profile} returned {sol.status.value} on {pname}"
+        assert not sol.ok and sol.u is None, (
+            f"{name}/{profile} returned {sol.status.value} on {pname}"
+        )
 
 
 SEQUENCE = control_sequence(0)
@@ -110,14 +126,18 @@ def test_sequence_with_one_solver_matches_fresh_solves(name):
             assert not warm.ok, f"{name}: step {k} is infeasible but came back {warm.status.value}"
             continue
         fresh = solvers.make(name, "mid").solve(qp)
-        assert warm.ok == fresh.ok, f"{name}: step {k}: warm {warm.status.value}, fresh {fresh.status.value}"
+        assert warm.ok == fresh.ok, (
+            f"{name}: step {k}: warm {warm.status.value}, fresh {fresh.status.value}"
+        )
         if warm.ok:
             diff = float(np.max(np.abs(warm.u - fresh.u)))
             assert diff <= 2 * tol, f"{name}: step {k}: warm and fresh answers differ by {diff:.1e}"
             _check_answer(name, qp, warm, ref, tol)
 
 
-@pytest.mark.parametrize("name", [n for n in SOLVERS if not n.startswith("qpsolvers-") and n != "reference"])
+@pytest.mark.parametrize(
+    "name", [n for n in SOLVERS if not n.startswith("qpsolvers-") and n != "reference"]
+)
 def test_setup_happens_once_per_structure(name):
     """setup_time is reported on the first step and after a change of (n, m), and only then."""
     a, b = drifting_sequence(seed=4, steps=3), drifting_sequence(seed=5, n=7, m=2, steps=2)
@@ -132,11 +152,19 @@ def test_front_end_timings_are_reported_apart():
     a, b = drifting_sequence(seed=6, steps=2)
     cv = solvers.make("cvxpy-osqp", "mid")
     first, second = cv.solve(a), cv.solve(b)
-    assert first.setup_time > 0 and first.info["compile_time"] == 0.0
-    assert second.setup_time == 0 and second.info["compile_time"] > 0 and second.info["unpack_time"] > 0
+    assert first.setup_time > 0 and first.info["frontend_compile_time"] == 0.0
+    assert (
+        second.setup_time == 0
+        and second.info["frontend_compile_time"] > 0
+        and second.info["unpack_time"] > 0
+    )
     assert second.solve_time > 0
     qs = solvers.make("qpsolvers-osqp", "mid").solve(a)
-    assert qs.setup_time == 0 and qs.info["build_time"] > 0 and qs.info["wall_time"] >= qs.solve_time > 0
+    assert (
+        qs.setup_time == 0
+        and qs.info["build_time"] > 0
+        and qs.info["wall_time"] >= qs.solve_time > 0
+    )
 
 
 @pytest.mark.parametrize("name", SOLVERS)
@@ -151,13 +179,15 @@ def test_every_profile_is_accepted(name, profile):
         assert not sol.ok, f"{name}/{profile} now solves: drop it from PROFILE_FAILS"
         return
     assert sol.ok, f"{name}/{profile}: {sol.status.value} {sol.info}"
-    assert np.max(np.abs(sol.u - _REF[FEASIBLE[0][0]].u)) <= (1e-2 if profile == "low" else mid_bound(name))
+    assert np.max(np.abs(sol.u - _REF[FEASIBLE[0][0]].u)) <= (
+        1e-2 if profile == "low" else mid_bound(name)
+    )
 
 
 def test_profiles_file_covers_every_adapter():
-    from solvers.profiles import _load
+    from solvers.profiles import solver_settings
 
-    table = _load()[1]
+    table = solver_settings()
     for name in SOLVERS:
         if name == "reference":
             continue
@@ -168,9 +198,9 @@ def test_profiles_file_covers_every_adapter():
 def test_profile_values_follow_the_tolerance():
     """Each numeric setting is the profile's tolerance, or 0 (relative tolerances), or one
     of the two documented exceptions (ECOS's smallest reltol, HiGHS's regularisation)."""
-    from solvers.profiles import _load, get
+    from solvers.profiles import get, solver_settings
 
-    for name, by_profile in _load()[1].items():
+    for name, by_profile in solver_settings().items():
         for profile, params in by_profile.items():
             tol = get(profile).tolerance
             for key, value in params.items():

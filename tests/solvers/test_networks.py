@@ -1,14 +1,15 @@
 """The neural networks on hand-solved problems, their settings, and their failure reports."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 import solvers
-from solvers import StepQP, Status
-from solvers.lagrangian import bound_rows
+from solvers import Status, StepQP
+from solvers.networks.lagrangian import bound_rows
 
-NETWORKS = ("lagrangian", "lagrangian-mdmm", "projection-network")
+NETWORKS = tuple(solvers.names(family="network"))
 
 
 def _equality_and_upper_bound() -> tuple[StepQP, np.ndarray, float, dict[int, float]]:
@@ -18,7 +19,9 @@ def _equality_and_upper_bound() -> tuple[StepQP, np.ndarray, float, dict[int, fl
     Stationarity: 2(u2 - 1) + beta = 0 -> beta = 0.4; 2(u1 - 1) + beta + gamma = 0 ->
     gamma = 1.6 - 0.4 = 1.2 >= 0 (the bound row u1 - ub1, bound row 0).
     """
-    qp = StepQP(G=[1.0, 1.0], uhat=[1.0, 1.0], A=[[1.0, 1.0]], b=[1.0], lb=[-1.0, -1.0], ub=[0.2, 1.0])
+    qp = StepQP(
+        G=[1.0, 1.0], uhat=[1.0, 1.0], A=[[1.0, 1.0]], b=[1.0], lb=[-1.0, -1.0], ub=[0.2, 1.0]
+    )
     return qp, np.array([0.2, 0.8]), 0.4, {0: 1.2}
 
 
@@ -27,7 +30,9 @@ def _equality_only() -> tuple[StepQP, np.ndarray, float, dict[int, float]]:
 
     2 u1 = 6 u2 = -beta and u1 + u2 = 1: u = (3/4, 1/4), beta = -3/2; no bound active.
     """
-    qp = StepQP(G=[1.0, 3.0], uhat=[0.0, 0.0], A=[[1.0, 1.0]], b=[1.0], lb=[-1.0, -1.0], ub=[1.0, 1.0])
+    qp = StepQP(
+        G=[1.0, 3.0], uhat=[0.0, 0.0], A=[[1.0, 1.0]], b=[1.0], lb=[-1.0, -1.0], ub=[1.0, 1.0]
+    )
     return qp, np.array([0.75, 0.25]), -1.5, {}
 
 
@@ -38,12 +43,17 @@ def _equality_and_lower_bound() -> tuple[StepQP, np.ndarray, float, dict[int, fl
     2 u2 + beta = 0 -> beta = -1; 2(u1 + 2) + beta - gamma = 0 -> gamma = 3 - 1 = 2 >= 0
     (the row lb1 - u1, whose gradient is -e1: bound row 1).
     """
-    qp = StepQP(G=[1.0, 1.0], uhat=[-2.0, 0.0], A=[[1.0, 1.0]], b=[0.0], lb=[-0.5, -1.0], ub=[1.0, 1.0])
+    qp = StepQP(
+        G=[1.0, 1.0], uhat=[-2.0, 0.0], A=[[1.0, 1.0]], b=[0.0], lb=[-0.5, -1.0], ub=[1.0, 1.0]
+    )
     return qp, np.array([-0.5, 0.5]), -1.0, {1: 2.0}
 
 
-HAND = {"upper_bound": _equality_and_upper_bound, "equality_only": _equality_only,
-        "lower_bound": _equality_and_lower_bound}
+HAND = {
+    "upper_bound": _equality_and_upper_bound,
+    "equality_only": _equality_only,
+    "lower_bound": _equality_and_lower_bound,
+}
 
 
 @pytest.mark.parametrize("name", NETWORKS)
@@ -65,12 +75,12 @@ def test_equilibrium_is_the_hand_solved_kkt_point(name: str, case: str) -> None:
 
 
 @pytest.mark.parametrize("name", NETWORKS)
-def test_reports_iterations_network_time_and_compile_time_once(name: str) -> None:
+def test_reports_iterations_network_time_and_jit_compile_time_once(name: str) -> None:
     qp = HAND["equality_only"]()[0]
     s = solvers.make(name)
     first, second = s.solve(qp), s.solve(qp)
     assert first.ok and second.ok
-    assert first.info["compile_time"] >= 0.0 and "compile_time" not in second.info
+    assert first.info["jit_compile_time"] >= 0.0 and "jit_compile_time" not in second.info
     assert first.iterations >= 1 and first.info["network_time"] > 0.0
     assert first.solve_time > 0.0 and first.setup_time == 0.0
     if name != "projection-network":
@@ -90,16 +100,23 @@ def test_auto_slacks_start_nonzero_even_on_an_active_bound(name: str) -> None:
     qp = HAND["upper_bound"]()[0]
     s = solvers.make(name, max_steps=1)
     x = s._cold_state(qp, *bound_rows(qp))
-    z = x[qp.n + qp.m + len(bound_rows(qp)[0]):]
+    z = x[qp.n + qp.m + len(bound_rows(qp)[0]) :]
     assert np.all(np.abs(z) >= s.cfg["z_min"]) and z[0] == s.cfg["z_min"]
 
 
-@pytest.mark.parametrize(("name", "setting", "value"), [
-    ("lagrangian", "dt", -1.0), ("lagrangian", "scheme", "leapfrog"), ("lagrangian", "max_steps", 0),
-    ("lagrangian-mdmm", "c", 0.0), ("lagrangian", "gain_beta", float("nan")),
-    ("projection-network", "dt_min", 2.5), ("projection-network", "scheme", "rk4"),
-    ("projection-network", "warm_start", "yes"),
-])
+@pytest.mark.parametrize(
+    ("name", "setting", "value"),
+    [
+        ("lagrangian", "dt", -1.0),
+        ("lagrangian", "scheme", "leapfrog"),
+        ("lagrangian", "max_steps", 0),
+        ("lagrangian-mdmm", "c", 0.0),
+        ("lagrangian", "gain_beta", float("nan")),
+        ("projection-network", "dt_min", 2.5),
+        ("projection-network", "scheme", "rk4"),
+        ("projection-network", "warm_start", "yes"),
+    ],
+)
 def test_bad_settings_are_named(name: str, setting: str, value: object) -> None:
     with pytest.raises(ValueError, match=f"'{setting}'"):
         solvers.make(name, **{setting: value})
@@ -123,12 +140,15 @@ def test_iteration_cap_is_max_iter_without_a_vector(name: str) -> None:
     assert sol.iterations == 2 and "residual" in sol.info
 
 
-@pytest.mark.parametrize(("name", "settings"), [
-    ("lagrangian", {"dt": 2.0}),              # far beyond the Euler limit 1/G of the u block
-    ("lagrangian-mdmm", {"dt": 1.0}),
-    ("lagrangian", {"scheme": "rk4", "dt": 5.0}),
-    ("projection-network", {"scheme": "linear-implicit", "dt": 1.0, "blowup": 1e-3}),
-])
+@pytest.mark.parametrize(
+    ("name", "settings"),
+    [
+        ("lagrangian", {"dt": 2.0}),  # far beyond the Euler limit 1/G of the u block
+        ("lagrangian-mdmm", {"dt": 1.0}),
+        ("lagrangian", {"scheme": "rk4", "dt": 5.0}),
+        ("projection-network", {"scheme": "linear-implicit", "dt": 1.0, "blowup": 1e-3}),
+    ],
+)
 def test_divergence_is_an_error_without_a_vector(name: str, settings: dict) -> None:
     qp = HAND["upper_bound"]()[0]
     sol = solvers.make(name, **settings).solve(qp)
@@ -160,7 +180,14 @@ def test_reset_forgets_the_warm_state(name: str) -> None:
 
 def test_no_equalities_and_infinite_bounds() -> None:
     # m = 0: the answer is clip(uhat); one bound infinite on each variable.
-    qp = StepQP(G=[1.0, 2.0], uhat=[3.0, -0.5], A=np.zeros((0, 2)), b=[], lb=[-np.inf, -1.0], ub=[1.0, np.inf])
+    qp = StepQP(
+        G=[1.0, 2.0],
+        uhat=[3.0, -0.5],
+        A=np.zeros((0, 2)),
+        b=[],
+        lb=[-np.inf, -1.0],
+        ub=[1.0, np.inf],
+    )
     for name in NETWORKS:
         sol = solvers.make(name).solve(qp)
         assert sol.ok, (name, sol.info)

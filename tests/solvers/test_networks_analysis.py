@@ -1,16 +1,17 @@
-"""The linearised dynamics used to explain the networks (solvers.network_analysis)."""
+"""The linearised dynamics used to explain the networks (solvers.networks.analysis)."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import solvers
-from bench.work_precision import generic_problems, paper_problems
-from solvers import multiplier_kernel as K
-from solvers.lagrangian import bound_rows
-from solvers.network_analysis import kkt_state, linear_modes, multiplier_jacobian, projection_rates
-from tests.solvers.problem_set import feasible_problems
+from solvers.networks import multiplier_kernel as K
+from solvers.networks.analysis import kkt_state, linear_modes, multiplier_jacobian, projection_rates
+from solvers.networks.lagrangian import bound_rows
+from solvers.problems import feasible_problems, generic_problems, paper_problems
 
 
 def _field(qp, x, c, kb, kg):
@@ -32,8 +33,13 @@ def test_jacobian_matches_finite_differences_of_the_kernel_field(c: float) -> No
         x = rng.normal(size=qp.n + qp.m + 2 * p)
         J = multiplier_jacobian(qp, x, c, 2.0, 3.0)
         eps = 1e-6
-        fd = np.column_stack([(_field(qp, x + eps * e, c, 2.0, 3.0) - _field(qp, x - eps * e, c, 2.0, 3.0)) / (2 * eps)
-                              for e in np.eye(x.size)])
+        fd = np.column_stack(
+            [
+                (_field(qp, x + eps * e, c, 2.0, 3.0) - _field(qp, x - eps * e, c, 2.0, 3.0))
+                / (2 * eps)
+                for e in np.eye(x.size)
+            ]
+        )
         assert np.max(np.abs(J - fd)) <= 1e-6 * max(1.0, np.max(np.abs(J)))
 
 

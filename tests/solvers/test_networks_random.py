@@ -1,24 +1,32 @@
 """The networks against ``reference`` on shared random problems, and their warm start."""
+
 from __future__ import annotations
 
 from functools import lru_cache
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import solvers
-from bench.work_precision import generic_problems, paper_problems, paper_sequence
 from solvers import StepQP, get_profile
 from solvers.kkt import residuals
-from tests.solvers.problem_set import drifting_sequence, feasible_problems, infeasible_problems
+from solvers.problems import (
+    drifting_sequence,
+    feasible_problems,
+    generic_problems,
+    infeasible_problems,
+    paper_problems,
+    paper_sequence,
+)
 
-NETWORKS = ("lagrangian", "lagrangian-mdmm", "projection-network")
+NETWORKS = tuple(solvers.names(family="network"))
 
 
 @lru_cache(maxsize=None)
 def _shared(count: int) -> tuple[tuple[str, StepQP, np.ndarray], ...]:
-    """The named problems of problem_set plus ``count`` paper-shaped and ``count`` generic
+    """The named problems of solvers.problems plus ``count`` paper-shaped and ``count`` generic
     n = 3 problems, each with its reference answer."""
     named = list(feasible_problems(seed=0))
     named += [(f"paper_{k}", qp) for k, qp in enumerate(paper_problems(3, count, seed=0))]
@@ -31,7 +39,9 @@ def _shared(count: int) -> tuple[tuple[str, StepQP, np.ndarray], ...]:
     return tuple(out)
 
 
-@pytest.mark.parametrize(("name", "count"), [("lagrangian", 8), ("lagrangian-mdmm", 20), ("projection-network", 100)])
+@pytest.mark.parametrize(
+    ("name", "count"), [("lagrangian", 8), ("lagrangian-mdmm", 20), ("projection-network", 100)]
+)
 def test_where_a_network_says_optimal_it_agrees_with_reference(name: str, count: int) -> None:
     tol = get_profile("default").tolerance
     s = solvers.make(name)
@@ -83,15 +93,22 @@ def test_infeasible_problems_are_never_optimal(name: str) -> None:
         assert sol.u is None
 
 
-@pytest.mark.parametrize(("name", "sequence"), [
-    ("lagrangian", "paper"),
-    ("lagrangian-mdmm", "paper"), ("lagrangian-mdmm", "drifting"),
-    ("projection-network", "paper"), ("projection-network", "drifting"),
-])
-def test_warm_start_needs_fewer_steps_on_a_slowly_varying_sequence(name: str, sequence: str) -> None:
+@pytest.mark.parametrize(
+    ("name", "sequence"),
+    [
+        ("lagrangian", "paper"),
+        ("lagrangian-mdmm", "paper"),
+        ("lagrangian-mdmm", "drifting"),
+        ("projection-network", "paper"),
+        ("projection-network", "drifting"),
+    ],
+)
+def test_warm_start_needs_fewer_steps_on_a_slowly_varying_sequence(
+    name: str, sequence: str
+) -> None:
     # The basic network gains least (measured about 13% here): its settling time is set
     # by its slowest mode, and the warm state's error along that mode is not much
-    # smaller than a cold start's. On problem_set's drifting sequence it rarely settles.
+    # smaller than a cold start's. On solvers.problems' drifting sequence it rarely settles.
     if sequence == "paper":
         qps = paper_sequence(3, 15, seed=0, drift=0.001)
     else:
@@ -106,8 +123,14 @@ def test_warm_start_needs_fewer_steps_on_a_slowly_varying_sequence(name: str, se
 
 
 @settings(max_examples=60, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), n=st.sampled_from([3, 5, 8]), kind=st.sampled_from(["paper", "generic"]))
-def test_projection_network_answer_passes_the_independent_kkt_check(seed: int, n: int, kind: str) -> None:
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.sampled_from([3, 5, 8]),
+    kind=st.sampled_from(["paper", "generic"]),
+)
+def test_projection_network_answer_passes_the_independent_kkt_check(
+    seed: int, n: int, kind: str
+) -> None:
     qp = (paper_problems if kind == "paper" else generic_problems)(n, 1, seed)[0]
     sol = solvers.make("projection-network").solve(qp)
     assert sol.ok, sol.info

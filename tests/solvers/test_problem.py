@@ -1,4 +1,5 @@
 """StepQP validation: bad input raises ValueError naming the field (and the value)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -8,8 +9,14 @@ from solvers import StepQP
 
 
 def _good() -> dict:
-    return dict(G=[1.0, 2.0, 3.0], uhat=[0.1, 0.2, 0.3], A=[[1.0, 1.0, 1.0], [1.0, -1.0, 0.0]],
-                b=[0.5, 0.0], lb=[-1.0, -1.0, -1.0], ub=[1.0, 1.0, 1.0])
+    return dict(
+        G=[1.0, 2.0, 3.0],
+        uhat=[0.1, 0.2, 0.3],
+        A=[[1.0, 1.0, 1.0], [1.0, -1.0, 0.0]],
+        b=[0.5, 0.0],
+        lb=[-1.0, -1.0, -1.0],
+        ub=[1.0, 1.0, 1.0],
+    )
 
 
 def _with(field: str, value) -> dict:
@@ -52,10 +59,17 @@ def test_infinity_is_rejected_outside_the_bounds(field):
         StepQP(**_with(field, arr))
 
 
-@pytest.mark.parametrize("field,value", [
-    ("uhat", [0.0, 0.0]), ("b", [0.0]), ("lb", [0.0, 0.0, 0.0, 0.0]), ("ub", [[1.0, 1.0, 1.0]]),
-    ("A", [[1.0, 1.0], [1.0, 1.0]]), ("G", [[1.0, 2.0, 3.0]]),
-])
+@pytest.mark.parametrize(
+    "field,value",
+    [
+        ("uhat", [0.0, 0.0]),
+        ("b", [0.0]),
+        ("lb", [0.0, 0.0, 0.0, 0.0]),
+        ("ub", [[1.0, 1.0, 1.0]]),
+        ("A", [[1.0, 1.0], [1.0, 1.0]]),
+        ("G", [[1.0, 2.0, 3.0]]),
+    ],
+)
 def test_wrong_shape_names_the_field(field, value):
     with pytest.raises(ValueError, match=rf"StepQP\.{field}\b"):
         StepQP(**_with(field, value))

@@ -7,6 +7,7 @@
 - infeasibility: a feasibility LP (scipy's HiGHS linprog).
 - hypothesis: the answer is feasible and no random feasible point costs less.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,7 +20,7 @@ from scipy.optimize import linprog, minimize
 import solvers
 from solvers import StepQP
 from solvers.kkt import residuals
-from tests.solvers.problem_set import feasible_problems, infeasible_problems
+from solvers.problems import feasible_problems, infeasible_problems
 
 
 def _random_qp(rng: np.random.Generator, n: int, m: int, uhat_scale: float = 3.0) -> StepQP:
@@ -57,16 +58,31 @@ def _grid_optimum(qp: StepQP, points: int = 401) -> tuple[float, np.ndarray]:
     assert ok.any(), "grid found no feasible point"
     cost = ((U[ok] - qp.uhat) ** 2) @ qp.G
     z0 = Z[ok][np.argmin(cost)]
-    res = minimize(lambda z: qp.objective(u_p + N @ z), z0, method="SLSQP",
-                   constraints=[{"type": "ineq", "fun": lambda z: u_p + N @ z - qp.lb},
-                                {"type": "ineq", "fun": lambda z: qp.ub - (u_p + N @ z)}],
-                   options={"ftol": 1e-15, "maxiter": 500})
+    res = minimize(
+        lambda z: qp.objective(u_p + N @ z),
+        z0,
+        method="SLSQP",
+        constraints=[
+            {"type": "ineq", "fun": lambda z: u_p + N @ z - qp.lb},
+            {"type": "ineq", "fun": lambda z: qp.ub - (u_p + N @ z)},
+        ],
+        options={"ftol": 1e-15, "maxiter": 500},
+    )
     return float(cost.min()), u_p + N @ res.x
 
 
 def _lp_feasible(qp: StepQP) -> bool:
-    bounds = [(None if not np.isfinite(lo) else lo, None if not np.isfinite(hi) else hi) for lo, hi in zip(qp.lb, qp.ub)]
-    res = linprog(np.zeros(qp.n), A_eq=qp.A if qp.m else None, b_eq=qp.b if qp.m else None, bounds=bounds, method="highs")
+    bounds = [
+        (None if not np.isfinite(lo) else lo, None if not np.isfinite(hi) else hi)
+        for lo, hi in zip(qp.lb, qp.ub)
+    ]
+    res = linprog(
+        np.zeros(qp.n),
+        A_eq=qp.A if qp.m else None,
+        b_eq=qp.b if qp.m else None,
+        bounds=bounds,
+        method="highs",
+    )
     return res.status == 0
 
 
@@ -83,8 +99,12 @@ def test_matches_a_grid_search_in_two_dimensions(seed):
     qp = _random_qp(np.random.default_rng([seed, 11]), 3, 1, uhat_scale=2.0)
     sol = solvers.solve(qp, "reference")
     grid_cost, polished = _grid_optimum(qp)
-    assert qp.objective(sol.u) <= grid_cost + 1e-12 * max(1.0, grid_cost)  # every grid point is feasible
-    np.testing.assert_allclose(sol.u, polished, atol=1e-5)  # SLSQP stops ~1e-8 off, on either side of a bound
+    assert qp.objective(sol.u) <= grid_cost + 1e-12 * max(
+        1.0, grid_cost
+    )  # every grid point is feasible
+    np.testing.assert_allclose(
+        sol.u, polished, atol=1e-5
+    )  # SLSQP stops ~1e-8 off, on either side of a bound
 
 
 @pytest.mark.parametrize("name,qp", infeasible_problems(0) + infeasible_problems(1))
@@ -132,8 +152,13 @@ def test_answer_is_feasible_and_no_feasible_point_is_cheaper(qp, seed):
     # Far feasible points: vertices of the feasible polytope (LPs with random costs).
     bounds = list(zip(qp.lb, qp.ub))
     for _ in range(4):
-        lp = linprog(rng.normal(size=qp.n), A_eq=qp.A if qp.m else None, b_eq=qp.b if qp.m else None,
-                     bounds=bounds, method="highs")
+        lp = linprog(
+            rng.normal(size=qp.n),
+            A_eq=qp.A if qp.m else None,
+            b_eq=qp.b if qp.m else None,
+            bounds=bounds,
+            method="highs",
+        )
         assert lp.status == 0
         assert qp.objective(lp.x) >= f_opt - 1e-9 * max(1.0, abs(f_opt))
     # Near ones: steps from the answer along the null space of A, kept inside the box.
@@ -141,7 +166,9 @@ def test_answer_is_feasible_and_no_feasible_point_is_cheaper(qp, seed):
     for _ in range(50):
         d = N @ rng.normal(size=N.shape[1])
         with np.errstate(divide="ignore", invalid="ignore"):
-            room = np.where(d > 0, (qp.ub - sol.u) / d, np.where(d < 0, (qp.lb - sol.u) / d, np.inf))
+            room = np.where(
+                d > 0, (qp.ub - sol.u) / d, np.where(d < 0, (qp.lb - sol.u) / d, np.inf)
+            )
         t = rng.uniform(0.0, 1.0) * min(1.0, float(np.min(room)))
         v = sol.u + t * d
         assert qp.objective(v) >= f_opt - 1e-9 * max(1.0, abs(f_opt))

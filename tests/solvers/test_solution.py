@@ -1,4 +1,5 @@
 """Solution: the status vocabulary and the rule that only a success carries a vector."""
+
 import numpy as np
 import pytest
 
@@ -17,7 +18,9 @@ def test_huge_finite_values_are_kept():
     assert s.ok and s.u[0] == 1e308
 
 
-@pytest.mark.parametrize("status", [Status.INFEASIBLE, Status.MAX_ITER, Status.TIME_LIMIT, Status.ERROR])
+@pytest.mark.parametrize(
+    "status", [Status.INFEASIBLE, Status.MAX_ITER, Status.TIME_LIMIT, Status.ERROR]
+)
 def test_failures_drop_any_vector(status):
     s = Solution(status, u=np.ones(3))
     assert s.u is None and not s.ok

@@ -1,4 +1,5 @@
 """Each adapter's translation of its library's status into ``solvers.Status``."""
+
 from __future__ import annotations
 
 import cvxpy.settings as cvxs
@@ -6,45 +7,65 @@ import pytest
 from osqp.interface import SolverStatus
 
 from solvers import Status
-from solvers.casadi_solver import _IPOPT_STATUS, conic_status
-from solvers.cvxpy_solver import _STATUS as CVXPY_STATUS
-from solvers.osqp_solver import _STATUS_BY_VALUE
-from solvers.qpsolvers_solver import backend_status, map_status
+from solvers.adapters.casadi import IPOPT_STATUS, conic_status
+from solvers.adapters.cvxpy import STATUS as CVXPY_STATUS
+from solvers.adapters.osqp import STATUS_BY_VALUE
+from solvers.adapters.qpsolvers import backend_status, map_status
 
 OSQP_EXPECTED = {
-    "OSQP_SOLVED": Status.OPTIMAL, "OSQP_SOLVED_INACCURATE": Status.INACCURATE,
-    "OSQP_PRIMAL_INFEASIBLE": Status.INFEASIBLE, "OSQP_PRIMAL_INFEASIBLE_INACCURATE": Status.INFEASIBLE,
-    "OSQP_DUAL_INFEASIBLE": Status.INFEASIBLE, "OSQP_DUAL_INFEASIBLE_INACCURATE": Status.INFEASIBLE,
-    "OSQP_MAX_ITER_REACHED": Status.MAX_ITER, "OSQP_TIME_LIMIT_REACHED": Status.TIME_LIMIT,
+    "OSQP_SOLVED": Status.OPTIMAL,
+    "OSQP_SOLVED_INACCURATE": Status.INACCURATE,
+    "OSQP_PRIMAL_INFEASIBLE": Status.INFEASIBLE,
+    "OSQP_PRIMAL_INFEASIBLE_INACCURATE": Status.INFEASIBLE,
+    "OSQP_DUAL_INFEASIBLE": Status.INFEASIBLE,
+    "OSQP_DUAL_INFEASIBLE_INACCURATE": Status.INFEASIBLE,
+    "OSQP_MAX_ITER_REACHED": Status.MAX_ITER,
+    "OSQP_TIME_LIMIT_REACHED": Status.TIME_LIMIT,
 }
 
 
 @pytest.mark.parametrize("member", list(SolverStatus.__members__))
 def test_osqp_every_status(member):
-    got = _STATUS_BY_VALUE.get(int(SolverStatus[member]), Status.ERROR)
+    got = STATUS_BY_VALUE.get(int(SolverStatus[member]), Status.ERROR)
     assert got == OSQP_EXPECTED.get(member, Status.ERROR)
 
 
-@pytest.mark.parametrize("stats,expected", [
-    ({"success": True, "return_status": "success"}, Status.OPTIMAL),
-    ({"success": False, "return_status": "Initial QP could not be solved due to infeasibility!"}, Status.INFEASIBLE),
-    ({"success": False, "return_status": "PROXQP_PRIMAL_INFEASIBLE"}, Status.INFEASIBLE),
-    ({"success": False, "return_status": "Maximum number of iterations reached", "unified_return_status": "SOLVER_RET_LIMITED"}, Status.MAX_ITER),
-    ({"success": False, "return_status": "Failed to calculate search direction"}, Status.ERROR),
-    ({"success": False, "return_status": -1}, Status.INFEASIBLE),  # daqp exit flags
-    ({"success": False, "return_status": -4}, Status.MAX_ITER),
-    ({"success": False, "return_status": 0}, Status.ERROR),
-    ({"success": False}, Status.ERROR),  # superscs reports nothing more
-])
+@pytest.mark.parametrize(
+    "stats,expected",
+    [
+        ({"success": True, "return_status": "success"}, Status.OPTIMAL),
+        (
+            {
+                "success": False,
+                "return_status": "Initial QP could not be solved due to infeasibility!",
+            },
+            Status.INFEASIBLE,
+        ),
+        ({"success": False, "return_status": "PROXQP_PRIMAL_INFEASIBLE"}, Status.INFEASIBLE),
+        (
+            {
+                "success": False,
+                "return_status": "Maximum number of iterations reached",
+                "unified_return_status": "SOLVER_RET_LIMITED",
+            },
+            Status.MAX_ITER,
+        ),
+        ({"success": False, "return_status": "Failed to calculate search direction"}, Status.ERROR),
+        ({"success": False, "return_status": -1}, Status.INFEASIBLE),  # daqp exit flags
+        ({"success": False, "return_status": -4}, Status.MAX_ITER),
+        ({"success": False, "return_status": 0}, Status.ERROR),
+        ({"success": False}, Status.ERROR),  # superscs reports nothing more
+    ],
+)
 def test_casadi_conic_status(stats, expected):
     assert conic_status(stats) == expected
 
 
 def test_ipopt_statuses():
-    assert _IPOPT_STATUS["Solve_Succeeded"] == Status.OPTIMAL
-    assert _IPOPT_STATUS["Solved_To_Acceptable_Level"] == Status.INACCURATE
-    assert _IPOPT_STATUS["Infeasible_Problem_Detected"] == Status.INFEASIBLE
-    assert _IPOPT_STATUS.get("Restoration_Failed", Status.ERROR) == Status.ERROR
+    assert IPOPT_STATUS["Solve_Succeeded"] == Status.OPTIMAL
+    assert IPOPT_STATUS["Solved_To_Acceptable_Level"] == Status.INACCURATE
+    assert IPOPT_STATUS["Infeasible_Problem_Detected"] == Status.INFEASIBLE
+    assert IPOPT_STATUS.get("Restoration_Failed", Status.ERROR) == Status.ERROR
 
 
 def test_cvxpy_every_status_is_mapped_or_an_error():
@@ -61,24 +82,32 @@ class _Info:
         self.status = status
 
 
-@pytest.mark.parametrize("extras,found,has_x,expected", [
-    ({"status": "Solved"}, True, True, Status.OPTIMAL),
-    ({"status": "PrimalInfeasible"}, False, True, Status.INFEASIBLE),          # clarabel
-    ({"status": "AlmostSolved"}, False, True, Status.INACCURATE),
-    ({"status": "MaxIterations"}, False, True, Status.MAX_ITER),
-    ({"status": "MaxTime"}, False, True, Status.TIME_LIMIT),
-    ({"status": "unknown"}, False, True, Status.ERROR),                        # cvxopt
-    ({"exitFlag": 1}, False, True, Status.INFEASIBLE),                         # ecos
-    ({"exitFlag": 10}, False, True, Status.INACCURATE),
-    ({"exitFlag": -1}, False, True, Status.MAX_ITER),
-    ({"exitFlag": -2}, False, True, Status.ERROR),
-    ({"info": "primal infeasible"}, False, True, Status.INFEASIBLE),           # osqp
-    ({"info": "solved inaccurate"}, False, True, Status.INACCURATE),
-    ({"info": _Info("Status.PIQP_MAX_ITER_REACHED")}, False, True, Status.MAX_ITER),  # piqp
-    ({"info": _Info("QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE")}, False, True, Status.INFEASIBLE),
-    ({"status": "solved_inaccurate"}, False, False, Status.ERROR),             # no x: no solution
-    ({}, False, True, Status.ERROR),                                           # highs leaves x behind
-    (None, False, False, Status.ERROR),
-])
+@pytest.mark.parametrize(
+    "extras,found,has_x,expected",
+    [
+        ({"status": "Solved"}, True, True, Status.OPTIMAL),
+        ({"status": "PrimalInfeasible"}, False, True, Status.INFEASIBLE),  # clarabel
+        ({"status": "AlmostSolved"}, False, True, Status.INACCURATE),
+        ({"status": "MaxIterations"}, False, True, Status.MAX_ITER),
+        ({"status": "MaxTime"}, False, True, Status.TIME_LIMIT),
+        ({"status": "unknown"}, False, True, Status.ERROR),  # cvxopt
+        ({"exitFlag": 1}, False, True, Status.INFEASIBLE),  # ecos
+        ({"exitFlag": 10}, False, True, Status.INACCURATE),
+        ({"exitFlag": -1}, False, True, Status.MAX_ITER),
+        ({"exitFlag": -2}, False, True, Status.ERROR),
+        ({"info": "primal infeasible"}, False, True, Status.INFEASIBLE),  # osqp
+        ({"info": "solved inaccurate"}, False, True, Status.INACCURATE),
+        ({"info": _Info("Status.PIQP_MAX_ITER_REACHED")}, False, True, Status.MAX_ITER),  # piqp
+        (
+            {"info": _Info("QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE")},
+            False,
+            True,
+            Status.INFEASIBLE,
+        ),
+        ({"status": "solved_inaccurate"}, False, False, Status.ERROR),  # no x: no solution
+        ({}, False, True, Status.ERROR),  # highs leaves x behind
+        (None, False, False, Status.ERROR),
+    ],
+)
 def test_qpsolvers_status(extras, found, has_x, expected):
     assert map_status(found, backend_status(extras), has_x) == expected

@@ -1,0 +1,208 @@
+"""Solver comparisons: per-step time ECDFs, Dolan-More performance profiles, work-precision.
+
+Inputs come from ``bench.metrics`` (``per_step``, ``performance_ratios``,
+``summarise_steps``); times in s there, drawn in us on log axes.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from .style import plt
+
+US = 1e6
+#: errors below this are drawn on this line of a log axis (an exact solver's 0 error)
+ERROR_FLOOR = 1e-16
+
+
+def _legend_right(fig: Figure, ax: Any, n: int) -> None:
+    ax.legend(
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        fontsize=7,
+        ncols=1 if n <= 22 else 2,
+        frameon=False,
+    )
+
+
+def ecdf_figure(per_step: pd.DataFrame, styles: dict[str, dict], title: str) -> Figure:
+    """Fraction of steps a solver *passed* within time t, vs t (us, log): one line per solver.
+
+    ``per_step``: ``bench.metrics.per_step`` rows (solver, solve_time s, passed). A curve
+    ends at the solver's pass rate; failed steps never count as solved.
+    """
+    fig, ax = plt.subplots(figsize=(9.5, 5.0), layout="constrained")
+    names = sorted(per_step["solver"].unique())
+    for name in names:
+        d = per_step[per_step["solver"] == name]
+        ok = np.sort(d.loc[d["passed"], "solve_time"].to_numpy()) * US
+        if ok.size == 0:
+            ax.plot(
+                [],
+                [],
+                label=f"{name} (none passed)",
+                color=styles[name]["color"],
+                ls=styles[name]["linestyle"],
+            )
+            continue
+        y = np.arange(1, ok.size + 1) / len(d)
+        st = styles[name]
+        ax.step(
+            np.clip(ok, 1e-3, None),
+            y,
+            where="post",
+            color=st["color"],
+            ls=st["linestyle"],
+            lw=1.2,
+            label=f"{name} ({ok.size / len(d):.0%})",
+        )
+    ax.set_xscale("log")
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel("per-step solve time t (us, median over repeats; log scale)")
+    ax.set_ylabel("fraction of steps passed within t")
+    ax.set_title(title)
+    _legend_right(fig, ax, len(names))
+    return fig
+
+
+def performance_profile_figure(ratios: pd.DataFrame, styles: dict[str, dict], title: str) -> Figure:
+    """Dolan-More profile: fraction of problems with ratio <= tau vs tau (log), per solver.
+
+    ``ratios``: ``bench.metrics.performance_ratios`` rows (solver, ratio; inf = not passed).
+    """
+    fig, ax = plt.subplots(figsize=(9.5, 5.0), layout="constrained")
+    names = sorted(ratios["solver"].unique())
+    finite = ratios["ratio"][np.isfinite(ratios["ratio"])]
+    tau_max = max(2.0, float(finite.max()) * 1.5) if len(finite) else 2.0
+    taus = np.geomspace(1.0, tau_max, 400)
+    for name in names:
+        r = np.sort(ratios.loc[ratios["solver"] == name, "ratio"].to_numpy())
+        frac = np.searchsorted(r, taus, side="right") / len(r)
+        st = styles[name]
+        ax.plot(
+            taus,
+            frac,
+            color=st["color"],
+            ls=st["linestyle"],
+            lw=1.2,
+            label=f"{name} (best on {np.mean(r <= 1.0):.0%})",
+        )
+    ax.set_xscale("log")
+    ax.set_xlim(1.0, tau_max)
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel("tau: per-step time / best passing solver's time on that step (log scale)")
+    ax.set_ylabel("fraction of problems with ratio <= tau")
+    ax.set_title(title)
+    _legend_right(fig, ax, len(names))
+    return fig
+
+
+def _sweep_panel(ax, extra: pd.DataFrame) -> None:
+    """The networks' sweep: median time to reach each accuracy level, one curve per setting."""
+    labels = sorted(extra["label"].unique())
+    cmap = plt.get_cmap("tab20")
+    for i, label in enumerate(labels):
+        d = extra[extra["label"] == label].sort_values("error", ascending=False)
+        ax.plot(
+            d["time_s"] * US,
+            d["error"],
+            marker="o",
+            ms=4,
+            lw=1.0,
+            color=cmap(i % 20),
+            label=str(label),
+        )
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.invert_yaxis()
+    ax.set_xlabel("median solve time to reach the level (us, log scale)")
+    ax.set_ylabel("accuracy level reached\n(by at least half of the problems)")
+    ax.set_title(
+        "Networks' integration-step sweep (python -m bench work-precision; random poses of the "
+        "paper's arm)"
+    )
+    ax.grid(True, which="major", alpha=0.3)
+    ax.legend(fontsize=7, ncol=2, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+
+
+def work_precision_figure(
+    points: pd.DataFrame,
+    styles: dict[str, dict],
+    title: str,
+    networks: Sequence[str] = (),
+    extra: pd.DataFrame | None = None,
+) -> Figure:
+    """Median error vs reference against median per-step solve time, one point per (solver,
+    profile), a thin bar up to the max error, the profiles of one solver joined by a line;
+    networks labelled.
+
+    ``points``: columns solver, profile, p50_time (s), median_err_u, max_err_u.
+    ``extra``: optional curves from ``bench.experiments.work_precision`` (columns label,
+    time_s, error):
+    the networks' integration-step sweep on its own problems, drawn in a second panel
+    below (a different measurement: time to reach each accuracy level).
+    """
+    if extra is not None and not extra.empty:
+        fig, (ax, ax2) = plt.subplots(
+            2, 1, figsize=(9.5, 10), layout="constrained", height_ratios=[1.2, 1]
+        )
+        _sweep_panel(ax2, extra)
+    else:
+        fig, ax = plt.subplots(figsize=(9.5, 5.5), layout="constrained")
+    names = sorted(points["solver"].unique())
+    for name in names:
+        d = points[points["solver"] == name].sort_values("p50_time")
+        st = styles[name]
+        if not np.isfinite(d["median_err_u"].to_numpy(dtype=float)).any():
+            ax.plot(
+                [],
+                [],
+                ls="none",
+                marker="*" if name in networks else st["marker"],
+                color=st["color"],
+                label=f"{name} (no solution)",
+            )
+            continue
+        x = d["p50_time"].to_numpy() * US
+        y = np.clip(d["median_err_u"].to_numpy(dtype=float), ERROR_FLOOR, None)
+        net = name in networks
+        y_max = np.clip(d["max_err_u"].to_numpy(dtype=float), ERROR_FLOOR, None)
+        ax.vlines(x, y, y_max, color=st["color"], lw=0.8, alpha=0.6)
+        ax.plot(
+            x,
+            y,
+            color=st["color"],
+            ls="-" if len(d) > 1 else "none",
+            marker="*" if net else st["marker"],
+            ms=11 if net else 6,
+            mec="k" if net else st["color"],
+            lw=1.0,
+            label=name,
+        )
+        if net:
+            for xi, yi, prof in zip(x, y, d["profile"]):
+                ax.annotate(
+                    f"{name} ({prof})",
+                    (xi, yi),
+                    textcoords="offset points",
+                    xytext=(5, 4),
+                    fontsize=7,
+                )
+    ax.axhline(ERROR_FLOOR, color="0.6", lw=0.6, ls=":")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    errs = points["max_err_u"].to_numpy(dtype=float)
+    top = float(np.nanmax(np.clip(errs, ERROR_FLOOR, None))) if np.isfinite(errs).any() else 1.0
+    ax.set_ylim(ERROR_FLOOR / 10, max(top * 10, ERROR_FLOOR * 1e3))
+    ax.set_xlabel("median per-step solve time (us, log scale)")
+    ax.set_ylabel(
+        f"max|u - u_ref| per step: median (marker) to max (bar)\n(log; <= {ERROR_FLOOR:g} drawn "
+        f"at {ERROR_FLOOR:g})"
+    )
+    ax.set_title(title)
+    _legend_right(fig, ax, len(names))
+    return fig

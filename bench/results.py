@@ -1,0 +1,173 @@
+"""The one reader of a results folder, shared by ``bench report`` and ``bench compare``.
+
+Everything stays in the stored SI units (s, m, rad); the report and the comparison convert
+to us, mm and degrees when they write. Summaries come from ``bench.metrics`` only.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+import solvers
+
+from . import metrics, storage
+from .errors import ReportError
+from .meta import sha256
+
+#: The run every scenario's paper figures are drawn from: the reference solver's closed
+#: loop that produced the replay sequence (docs/RESULTS.md).
+SOURCE = (storage.REFERENCE, storage.REFERENCE_PROFILE, "replay")
+#: Solvers that are neural networks (drawn per profile/setting in work-precision plots).
+NETWORKS = tuple(solvers.names(family="network"))
+#: A scenario named ``<base>_free`` is the obstacle-free twin of ``<base>``.
+FREE_SUFFIX = "_free"
+
+
+@dataclass
+class Results:
+    """The tables and meta.json of one results folder (SI units, as stored)."""
+
+    path: Path
+    meta: dict[str, Any]
+    jobs: pd.DataFrame
+    steps: pd.DataFrame
+    trajectories: pd.DataFrame
+    runs: pd.DataFrame
+    _scenarios: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    # ------------------------------------------------------------ summaries
+
+    @cached_property
+    def summary(self) -> pd.DataFrame:
+        """``bench.metrics.summarise_steps`` of the steps table (one row per job with steps)."""
+        return metrics.summarise_steps(self.steps)
+
+    @property
+    def scenario_names(self) -> list[str]:
+        """Scenarios of the run in the plan's order (then any others found in the ledger)."""
+        planned = list(self.meta.get("scenarios", {}))
+        seen = list(dict.fromkeys(self.jobs["scenario"].tolist()))
+        return list(dict.fromkeys(planned + seen))
+
+    @property
+    def profiles(self) -> list[str]:
+        return sorted(self.jobs["profile"].unique().tolist()) if len(self.jobs) else []
+
+    def tolerance(self, profile: str) -> float:
+        """The profile's tolerance as recorded in meta.json (NaN if not recorded)."""
+        return float(self.meta.get("profiles", {}).get(profile, np.nan))
+
+    # ------------------------------------------------------------ trajectories / scenarios
+
+    def trajectory(
+        self,
+        scenario: str,
+        solver: str = SOURCE[0],
+        profile: str = SOURCE[1],
+        mode: str = SOURCE[2],
+    ) -> pd.DataFrame | None:
+        """Rows of one run's trajectory sorted by step (None when absent); SI units."""
+        t = self.trajectories
+        if t.empty:
+            return None
+        sel = t[
+            (t["scenario"] == scenario)
+            & (t["solver"] == solver)
+            & (t["profile"] == profile)
+            & (t["mode"] == mode)
+        ]
+        if sel.empty:
+            return None
+        return sel.sort_values("step").reset_index(drop=True)
+
+    def scenario(self, name: str) -> Any:
+        """The scenario object (``scenarios.load``): from the file meta.json names when it is
+        still there with the same content, else the shipped scenario of that name."""
+        if name not in self._scenarios:
+            import scenarios
+
+            info = self.meta.get("scenarios", {}).get(name, {})
+            src = info.get("source")
+            sc = None
+            if src and Path(src).is_file() and (info.get("sha256") in (None, sha256(src))):
+                sc = scenarios.load(src)
+            elif name in scenarios.names():
+                sc = scenarios.load(name)
+            if sc is None:
+                raise ReportError(
+                    f"scenario {name!r}: its file {src!r} is gone or changed and no shipped "
+                    "scenario has that name"
+                )
+            self._scenarios[name] = sc
+        return self._scenarios[name]
+
+    def case_groups(self) -> list[tuple[str, list[str]]]:
+        """Scenarios grouped by case: (base name, [free twin first if present, then base])."""
+        groups: dict[str, list[str]] = {}
+        for name in self.scenario_names:
+            base = name[: -len(FREE_SUFFIX)] if name.endswith(FREE_SUFFIX) else name
+            groups.setdefault(base, []).append(name)
+        out = []
+        for base, names in groups.items():
+            names.sort(key=lambda n: (not n.endswith(FREE_SUFFIX), n))
+            out.append((base, names))
+        return out
+
+
+def read_results(path: Path | str) -> Results:
+    """Read a results folder written by ``python -m bench run``.
+
+    Parameters
+    ----------
+    path : Path or str
+        The results folder (it holds ``jobs.parquet`` and ``meta.json``).
+
+    Returns
+    -------
+    Results
+        Its ledger, steps, trajectories and runs tables and its meta.json, SI units as
+        stored (times s, lengths m, angles rad).
+
+    Raises
+    ------
+    ReportError
+        When ``path`` has no ``jobs.parquet`` or its ``meta.json`` cannot be read.
+    """
+    path = Path(path)
+    if not (path / "jobs.parquet").is_file():
+        raise ReportError(f"{path}: not a results folder (no jobs.parquet)")
+    try:
+        meta = json.loads((path / "meta.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise ReportError(f"{path}/meta.json: unreadable ({exc})") from None
+    tables = {
+        name: storage.read_table(path, name)
+        for name in (storage.JOBS, storage.STEPS, storage.TRAJECTORIES, storage.RUNS)
+    }
+    return Results(
+        path,
+        meta,
+        tables[storage.JOBS],
+        tables[storage.STEPS],
+        tables[storage.TRAJECTORIES],
+        tables[storage.RUNS],
+    )
+
+
+def pooled(steps: pd.DataFrame, label: str = "all") -> pd.DataFrame:
+    """``steps`` with every scenario relabelled ``label`` and steps renumbered so each
+    (scenario, step) stays its own problem: feeds ``bench.metrics`` an "overall" run."""
+    if steps.empty:
+        return steps.copy()
+    out = steps.copy()
+    codes = pd.MultiIndex.from_frame(out[["scenario", "step"]]).factorize()[0]
+    out["step"] = codes.astype("int64")
+    out["scenario"] = label
+    return out

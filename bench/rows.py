@@ -1,0 +1,181 @@
+"""The rows of the results tables, built from a job's solutions and trajectories.
+
+One function per table of ``bench.storage`` (docs/RESULTS.md gives the columns):
+``step_rows`` (steps), ``problem_rows`` (problems), ``trajectory_frame`` (trajectories),
+``run_row`` (runs) and ``job_row`` (the ``jobs`` ledger). Values stay in SI units (s, m,
+rad). The worker builds the first four, the runner the ledger row.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import TYPE_CHECKING, Any, Sequence
+
+import numpy as np
+import pandas as pd
+
+from solvers import Solution, StepQP
+
+from . import metrics
+from .suites import Job
+
+if TYPE_CHECKING:
+    from .worker import QPSequence
+
+
+def info_times(info: dict[str, Any]) -> str:
+    """The adapter's extra timings (numeric ``*_time`` entries of ``Solution.info``, s) as a
+    JSON object: e.g. CVXPY's per-step ``frontend_compile_time`` / ``unpack_time``, qpsolvers'
+    ``build_time``, a network's one-off ``jit_compile_time`` on its first solve."""
+    times = {
+        k: float(v)
+        for k, v in info.items()
+        if k.endswith("_time")
+        and k != "network_time"
+        and isinstance(v, (int, float))
+        and not isinstance(v, bool)
+    }
+    return json.dumps(times, sort_keys=True) if times else "{}"
+
+
+def step_rows(
+    job: Job,
+    qps: Sequence[StepQP],
+    sols: Sequence[Solution],
+    u_ref: Sequence[np.ndarray | None],
+    repeat: int,
+    tolerance: float,
+    fallback: Sequence[bool] | None = None,
+    cache: dict | None = None,
+) -> list[dict[str, Any]]:
+    """Rows of steps.parquet for one pass. ``cache`` maps (step, u bytes) to errors so
+    identical answers across repeats are checked once."""
+    rows = []
+    cache = {} if cache is None else cache
+    for k, (qp, sol) in enumerate(zip(qps, sols)):
+        u = sol.u if sol.ok else None
+        key = (k, None if u is None else u.tobytes())
+        err = cache.get(key)
+        if err is None:
+            err = cache[key] = metrics.step_errors(qp, u, u_ref[k])
+        info = sol.info if isinstance(sol.info, dict) else {}
+        nt = info.get("network_time", math.nan)
+        rows.append(
+            {
+                "scenario": job.scenario,
+                "solver": job.solver,
+                "profile": job.profile,
+                "mode": job.mode,
+                "step": k,
+                "repeat": repeat,
+                "status": sol.status.value,
+                "setup_time": float(sol.setup_time),
+                "solve_time": float(sol.solve_time),
+                "iterations": math.nan if sol.iterations is None else float(sol.iterations),
+                "u": [] if u is None else [float(x) for x in u],
+                "err_u": err.err_u,
+                "obj_gap": err.obj_gap,
+                "eq_residual": err.eq_residual,
+                "bound_violation": err.bound_violation,
+                "stationarity": err.stationarity,
+                "passed": metrics.passed(u is not None, err, tolerance),
+                "fallback": bool(fallback[k]) if fallback is not None else False,
+                "network_time": float(nt) if isinstance(nt, (int, float)) else math.nan,
+                "raw_status": str(info.get("raw_status", "")),
+                "info_times": info_times(info),
+            }
+        )
+    return rows
+
+
+def problem_rows(
+    scenario: str, source: str, profile: str, mode: str, seq: QPSequence
+) -> pd.DataFrame:
+    rows = []
+    for k, (qp, ref) in enumerate(zip(seq.qps, seq.ref)):
+        d = qp.to_dict()
+        rows.append(
+            {
+                "scenario": scenario,
+                "source": source,
+                "profile": profile,
+                "mode": mode,
+                "step": k,
+                "n": qp.n,
+                "m": qp.m,
+                "G": d["G"],
+                "uhat": d["uhat"],
+                "A": [float(x) for x in np.asarray(qp.A).ravel()],
+                "b": d["b"],
+                "lb": d["lb"],
+                "ub": d["ub"],
+                "u_ref": [] if ref.u is None else [float(x) for x in ref.u],
+                "ref_status": ref.status.value,
+                "f_ref": math.nan if ref.u is None else qp.objective(ref.u),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def trajectory_frame(
+    traj: Any, scenario: str, solver: str, profile: str, mode: str
+) -> pd.DataFrame:
+    """``Trajectory.frame()`` with the key columns in front; enum values stored as text."""
+    frame = traj.frame().copy()
+    for col in frame.columns:
+        if frame[col].dtype == object:
+            frame[col] = frame[col].map(lambda v: getattr(v, "value", v))
+    keys = pd.DataFrame(
+        {"scenario": scenario, "solver": solver, "profile": profile, "mode": mode},
+        index=frame.index,
+    )
+    return pd.concat([keys, frame], axis=1)
+
+
+def run_row(summary: dict, scenario: str, solver: str, profile: str, mode: str) -> pd.DataFrame:
+    per_link = [float(x) for x in summary.get("min_clearance_per_link", [])]
+    return pd.DataFrame(
+        [
+            {
+                "scenario": scenario,
+                "solver": solver,
+                "profile": profile,
+                "mode": mode,
+                "steps": int(summary.get("steps", -1)),
+                "max_path_error": float(summary["max_path_error"]),
+                "rms_path_error": float(summary["rms_path_error"]),
+                "min_clearance": float(summary["min_clearance"]),
+                "min_clearance_per_link": per_link,
+                "collisions": int(summary["collisions"]),
+                "fallbacks": int(summary["fallbacks"]),
+            }
+        ]
+    )
+
+
+def job_row(
+    job: Job,
+    outcome: str,
+    message: str,
+    wall_time: float,
+    repeats: int,
+    worker_pid: int,
+    timing: bool,
+    finished: str,
+) -> dict[str, Any]:
+    """The ``jobs.parquet`` ledger row of one finished job (any outcome); ``wall_time`` s."""
+    return {
+        "job_id": job.job_id,
+        "scenario": job.scenario,
+        "solver": job.solver,
+        "profile": job.profile,
+        "mode": job.mode,
+        "outcome": outcome,
+        "message": message,
+        "wall_time": wall_time,
+        "repeats": repeats,
+        "worker_pid": worker_pid,
+        "timing": timing,
+        "finished": finished,
+    }
