@@ -1,11 +1,14 @@
 """The per-step QP shared by every solver and produced by ``scenarios``.
 
     minimise    sum_i G_i (u_i - uhat_i)^2
-    subject to  A u = b,   lb <= u <= ub
+    subject to  A u = b,   lb <= u <= ub,   C u <= d   (C, d optional)
 
 ``u`` is dimensionless: the multiple of the scenario's differential joint motion
 (joint increment = u * delta, see ``scenarios.step_problem``).  Shapes: G, uhat, lb,
-ub are (n,); A is (m, n); b is (m,).  The cost in the standard form
+ub are (n,); A is (m, n); b is (m,); C is (p, n) and d is (p,) (general inequality
+rows, e.g. a velocity damper per link-obstacle pair; both ``None`` by default, which is
+the paper's problem and is stored and solved exactly as before: ``qp.p == 0`` and
+``qp.has_inequalities`` is False). The cost in the standard form
 ``1/2 u^T P u + q^T u`` is ``P = 2 diag(G)``, ``q = -2 G * uhat`` (constant dropped).
 """
 
@@ -30,7 +33,10 @@ class StepQP:
     """One control step's QP (see module docstring). Validated on construction.
 
     Bounds may be infinite (``-inf``/``+inf``) but never NaN; every other field must be
-    finite. ``lb == ub`` (a zero-width bound) is allowed.
+    finite. ``lb == ub`` (a zero-width bound) is allowed. ``C`` and ``d`` come together
+    (both given or both None); given, they are stored as read-only (p, n) and (p,) arrays
+    (``p = 0`` allowed); None is kept as None, so a problem without inequality rows is
+    the same object as before they existed.
     """
 
     G: np.ndarray
@@ -39,6 +45,8 @@ class StepQP:
     b: np.ndarray
     lb: np.ndarray
     ub: np.ndarray
+    C: np.ndarray | None = None
+    d: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         G = _as_vector("G", self.G, None)
@@ -74,6 +82,28 @@ class StepQP:
         for name, arr in (("G", G), ("uhat", uhat), ("A", A), ("b", b), ("lb", lb), ("ub", ub)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+        self._check_inequalities(n)
+
+    def _check_inequalities(self, n: int) -> None:
+        """Validate and freeze ``C`` (p, n) and ``d`` (p,): both or neither, finite."""
+        if self.C is None and self.d is None:
+            return
+        if self.C is None or self.d is None:
+            missing = "C" if self.C is None else "d"
+            raise ValueError(f"StepQP.{missing}: C and d come together; {missing} is None")
+        C = np.array(self.C, dtype=float, copy=True)
+        if C.ndim == 1 and C.size == 0:
+            C = C.reshape(0, n)
+        if C.ndim != 2 or C.shape[1] != n:
+            raise ValueError(f"StepQP.C: expected shape (p, {n}), got {C.shape}")
+        d = _as_vector("d", self.d, C.shape[0])
+        for name, arr in (("C", C), ("d", d)):
+            bad = ~np.isfinite(arr)
+            if bad.any():
+                idx = tuple(int(i) for i in np.argwhere(bad)[0])
+                raise ValueError(f"StepQP.{name}: non-finite value {arr[idx]} at index {idx}")
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
 
     @property
     def n(self) -> int:
@@ -84,6 +114,16 @@ class StepQP:
     def m(self) -> int:
         """Number of equality rows."""
         return int(self.A.shape[0])
+
+    @property
+    def p(self) -> int:
+        """Number of general inequality rows ``C u <= d`` (0 when C is None)."""
+        return 0 if self.C is None else int(self.C.shape[0])
+
+    @property
+    def has_inequalities(self) -> bool:
+        """True when the problem has at least one row ``C u <= d``."""
+        return self.p > 0
 
     @property
     def P(self) -> np.ndarray:
@@ -100,14 +140,29 @@ class StepQP:
         d = np.asarray(u, dtype=float) - self.uhat
         return float(np.dot(self.G, d * d))
 
+    def inequality_violation(self, u: np.ndarray) -> float:
+        """max(C u - d, 0) over the rows (0 when there are none), units of C u."""
+        if self.C is None or self.d is None or self.p == 0:
+            return 0.0
+        return float(max(np.max(self.C @ np.asarray(u, dtype=float) - self.d), 0.0))
+
     def to_dict(self) -> dict[str, list]:
-        """Plain lists, for storage (parquet / JSON)."""
-        return {k: getattr(self, k).tolist() for k in ("G", "uhat", "A", "b", "lb", "ub")}
+        """Plain lists, for storage (parquet / JSON); ``C`` and ``d`` only when given."""
+        out = {k: getattr(self, k).tolist() for k in ("G", "uhat", "A", "b", "lb", "ub")}
+        if self.C is not None and self.d is not None:
+            out["C"], out["d"] = self.C.tolist(), self.d.tolist()
+        return out
 
     @classmethod
     def from_dict(cls, d: dict) -> "StepQP":
+        """Inverse of ``to_dict``; A and C may be stored flattened (row-major)."""
         n = len(d["G"])
         A = np.array(d["A"], dtype=float)
         if A.ndim == 1:  # stored flattened
             A = A.reshape(-1, n)
-        return cls(G=d["G"], uhat=d["uhat"], A=A, b=d["b"], lb=d["lb"], ub=d["ub"])
+        C, dd = d.get("C"), d.get("d")
+        if C is not None:
+            C = np.array(C, dtype=float)
+            if C.ndim == 1:
+                C = C.reshape(-1, n)
+        return cls(G=d["G"], uhat=d["uhat"], A=A, b=d["b"], lb=d["lb"], ub=d["ub"], C=C, d=dd)

@@ -41,6 +41,9 @@ __all__ = [
     "feasible_problems",
     "generic_problems",
     "generic_qp",
+    "inequality_problems",
+    "inequality_sequence",
+    "infeasible_inequality_problems",
     "infeasible_problems",
     "paper_problems",
     "paper_qp",
@@ -215,6 +218,166 @@ def infeasible_problems(seed: int = 0) -> list[tuple[str, StepQP]]:
         ("n3_pinned_inconsistent", _pinned_inconsistent(rng, 3)),
         ("n7_eq_outside_box", _sum_beyond_box(rng, 7)),
     ]
+
+
+# ---------------------------------------------------------------------------------------
+# Problems with general inequality rows C u <= d
+
+
+def _optimum(qp: StepQP) -> np.ndarray:
+    """The exact optimum of a feasible problem (the reference's enumeration, n <= 8)."""
+    from .reference import enumerate_active_sets
+
+    u, _ = enumerate_active_sets(qp, 1e-10)
+    assert u is not None, "the generators only ask for optima of feasible problems"
+    return u
+
+
+def _witness(rng: np.random.Generator, qp: StepQP) -> np.ndarray:
+    """A feasible point of a ``_random``-made problem: the minimiser of |u - c|^2 over
+    A u = b, with c inside the box, moved into the box by the optimum itself when needed.
+    Uses the exact optimum of the problem with uhat = a point inside the box."""
+    c = _inside(rng, qp.lb, qp.ub, margin=0.3)
+    return _optimum(StepQP(G=np.ones(qp.n), uhat=c, A=qp.A, b=qp.b, lb=qp.lb, ub=qp.ub))
+
+
+def _cut_row(
+    rng: np.random.Generator, u_opt: np.ndarray, u_feas: np.ndarray, active: bool
+) -> tuple[np.ndarray, float]:
+    """A row c u <= e that ``u_feas`` satisfies strictly and that cuts ``u_opt`` off
+    (``active``: the optimum moves onto it) or leaves it inside by a margin (inactive)."""
+    c = np.asarray(rng.normal(size=u_opt.shape[0]), dtype=float)
+    if active:
+        if c @ u_opt < c @ u_feas:
+            c = -c
+        gap = float(c @ (u_opt - u_feas))
+        return c, float(c @ u_feas + rng.uniform(0.3, 0.7) * gap)
+    return c, float(max(c @ u_opt, c @ u_feas) + rng.uniform(0.2, 0.5) * np.linalg.norm(c))
+
+
+def _with_rows(qp: StepQP, rows: list[tuple[np.ndarray, float]]) -> StepQP:
+    C = np.array([r[0] for r in rows]).reshape(len(rows), qp.n)
+    d = np.array([r[1] for r in rows], dtype=float)
+    return StepQP(G=qp.G, uhat=qp.uhat, A=qp.A, b=qp.b, lb=qp.lb, ub=qp.ub, C=C, d=d)
+
+
+def _row_problem(
+    rng: np.random.Generator, n: int, m: int, kinds: str, uhat_scale: float = 2.0
+) -> StepQP:
+    """A ``_random`` problem plus one row per letter of ``kinds``: ``a`` active (cuts the
+    optimum without rows off), ``i`` inactive (satisfied by a margin at that optimum),
+    ``D`` a duplicate of the previous row, ``Z`` a zero row with d = 1 (0 <= 1)."""
+    while True:
+        qp = _random(rng, n, m, uhat_scale=uhat_scale)
+        u_opt, u_feas = _optimum(qp), _witness(rng, qp)
+        if np.linalg.norm(u_opt - u_feas) > 1e-3:
+            break
+    rows: list[tuple[np.ndarray, float]] = []
+    for k in kinds:
+        if k == "D":
+            rows.append((rows[-1][0].copy(), rows[-1][1]))
+        elif k == "Z":
+            rows.append((np.zeros(n), 1.0))
+        else:
+            rows.append(_cut_row(rng, u_opt, u_feas, active=k == "a"))
+    return _with_rows(qp, rows)
+
+
+def inequality_problems(seed: int = 0) -> list[tuple[str, StepQP]]:
+    """Named feasible problems with rows C u <= d; each has a unique optimum (G > 0).
+
+    Parameters
+    ----------
+    seed : int
+        Seed; the same seed gives the same problems.
+
+    Returns
+    -------
+    list of (str, StepQP)
+        10 (name, problem) pairs. Feasible by construction: every row is satisfied
+        strictly at a feasible point of the problem without rows.
+
+    Notes
+    -----
+    ``*_row_active``: one row cutting the row-free optimum off, so it is active at the
+    optimum; ``*_row_inactive``: one row the row-free optimum satisfies by a margin (the
+    answer is the row-free one); ``*_rows_mixed``: active and inactive rows;
+    ``*_row_duplicated``: an active row given twice (dependent active rows);
+    ``*_row_zero``: a zero row (0 <= 1) beside an active row; ``n3_rows_no_equalities``:
+    m = 0; ``n7_rows_verified``: 3^7 x 2^4 active sets, beyond the reference's
+    enumeration (its verified path).
+    """
+    rng = np.random.default_rng([seed, 5])
+    return [
+        ("n3_row_active", _row_problem(rng, 3, 2, "a")),
+        ("n3_row_inactive", _row_problem(rng, 3, 2, "i")),
+        ("n3_rows_mixed", _row_problem(rng, 3, 2, "aii")),
+        ("n3_row_duplicated", _row_problem(rng, 3, 2, "aD")),
+        ("n3_row_zero", _row_problem(rng, 3, 2, "Za")),
+        ("n3_rows_no_equalities", _row_problem(rng, 3, 0, "ai", uhat_scale=3.0)),
+        ("n3_rows_many", _row_problem(rng, 3, 2, "aiaiai")),
+        ("n7_row_active", _row_problem(rng, 7, 2, "a")),
+        ("n7_rows_mixed", _row_problem(rng, 7, 2, "ai")),
+        ("n7_rows_verified", _row_problem(rng, 7, 2, "aiai")),
+    ]
+
+
+def infeasible_inequality_problems(seed: int = 0) -> list[tuple[str, StepQP]]:
+    """Named problems whose rows C u <= d leave no feasible point.
+
+    Parameters
+    ----------
+    seed : int
+        Seed; the same seed gives the same problems.
+
+    Returns
+    -------
+    list of (str, StepQP)
+        4 pairs: ``n3_zero_row_negative`` (0 <= -1); ``n3_row_outside_box``
+        (u_0 <= lb_0 - 0.5); ``n3_rows_opposed`` (c u <= e and -c u <= -(e + 0.5));
+        ``n3_row_against_equality`` (a_0 u <= b_0 - 0.5 beside a_0 u = b_0).
+    """
+    rng = np.random.default_rng([seed, 6])
+    out: list[tuple[str, StepQP]] = []
+    qp = _random(rng, 3, 2)
+    out.append(("n3_zero_row_negative", _with_rows(qp, [(np.zeros(3), -1.0)])))
+    qp = _random(rng, 3, 2)
+    out.append(("n3_row_outside_box", _with_rows(qp, [(np.eye(3)[0], float(qp.lb[0] - 0.5))])))
+    qp = _random(rng, 3, 2)
+    c = rng.normal(size=3)
+    out.append(("n3_rows_opposed", _with_rows(qp, [(c, 0.1), (-c, -0.6)])))
+    qp = _random(rng, 3, 2)
+    out.append(("n3_row_against_equality", _with_rows(qp, [(qp.A[0], float(qp.b[0] - 0.5))])))
+    return out
+
+
+def inequality_sequence(seed: int = 0, steps: int = 20) -> list[StepQP]:
+    """``steps`` drifting n = 3 problems (``drifting_sequence``), each with two rows: one
+    fixed-direction row that the drift moves in and out of the active set, one inactive.
+
+    Parameters
+    ----------
+    seed : int
+        Seed; the same seed gives the same sequence.
+    steps : int
+        Length of the sequence.
+
+    Returns
+    -------
+    list of StepQP
+        ``steps`` feasible problems of shape (n, m, p) = (3, 2, 2).
+    """
+    rng = np.random.default_rng([seed, 7])
+    c = rng.normal(size=3)
+    out: list[StepQP] = []
+    for qp in drifting_sequence(seed, n=3, m=2, steps=steps):
+        u_opt, u_feas = _optimum(qp), _witness(rng, qp)
+        cs = c if c @ u_opt >= c @ u_feas else -c  # u_feas below, u_opt above
+        lo, hi = float(cs @ u_feas), float(cs @ u_opt)
+        t = 0.8 + 0.5 * np.sin(len(out) / 3.0)  # < 1: the row cuts the optimum off (active)
+        rows = [(cs, lo + t * (hi - lo)), (np.ones(3), float(np.ones(3) @ u_opt) + 1.0)]
+        out.append(_with_rows(qp, rows))
+    return out
 
 
 def drifting_sequence(

@@ -8,6 +8,13 @@ own active set: the enumeration is exact up to floating point, and proves infeas
 when no candidate is feasible. Beyond that size it takes the active set from a quadprog
 solve (Goldfarb-Idnani, a dual active-set method), re-solves on it exactly and accepts it
 only if the KKT conditions hold to ``kkt_tol``; otherwise it reports an error.
+
+General inequality rows ``C u <= d`` (``qp.has_inequalities``) add one more choice per
+row, active (held as an equality) or not: the enumeration then runs over the 3^n bound
+states times the 2^p row subsets, while that product is at most ``enumerate_sets``
+(default 20000); beyond, quadprog takes the rows as well, and its active set (bounds and
+rows) is re-solved and KKT-checked the same way. Without rows both paths run exactly as
+before.
 """
 
 from __future__ import annotations
@@ -54,7 +61,23 @@ def solve_on_active_set(
 
 def _scale(qp: StepQP) -> float:
     finite = np.concatenate([qp.b, qp.lb[np.isfinite(qp.lb)], qp.ub[np.isfinite(qp.ub)], qp.uhat])
+    if qp.d is not None:
+        finite = np.concatenate([finite, qp.d])
     return max(1.0, float(np.max(np.abs(finite), initial=0.0)))
+
+
+def with_rows_as_equalities(qp: StepQP, rows: np.ndarray) -> StepQP:
+    """``qp`` without its inequality rows, the rows ``rows`` (bool (p,)) held as
+    equalities below ``A u = b`` instead."""
+    assert qp.C is not None and qp.d is not None
+    return StepQP(
+        G=qp.G,
+        uhat=qp.uhat,
+        A=np.vstack([qp.A, qp.C[rows]]),
+        b=np.concatenate([qp.b, qp.d[rows]]),
+        lb=qp.lb,
+        ub=qp.ub,
+    )
 
 
 @lru_cache(maxsize=16)
@@ -80,6 +103,24 @@ def enumerate_active_sets(qp: StepQP, feas_tol: float) -> tuple[np.ndarray | Non
     )
     keep &= ~((S != 1) & zero_width).any(axis=1)  # a zero-width bound is always fixed (state 1)
     S = S[keep]
+    if qp.has_inequalities:
+        return _enumerate_with_rows(qp, S, feas_tol)
+    u, eq = _solve_states(qp, S)
+    ok = (
+        (eq <= feas_tol) & (u >= qp.lb - feas_tol).all(axis=1) & (u <= qp.ub + feas_tol).all(axis=1)
+    )
+    info = {"method": "enumeration", "active_sets_tried": int(len(S))}
+    if not ok.any():
+        return None, info
+    f = np.where(ok, ((u - qp.uhat) ** 2 * qp.G).sum(axis=1), np.inf)
+    k = int(np.argmin(f))
+    info["active_set"] = S[k].astype(int).tolist()
+    return np.clip(u[k], qp.lb, qp.ub), info
+
+
+def _solve_states(qp: StepQP, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The equality-constrained minimiser for every bound state in ``S`` (K, n), and its
+    equality residual: (u (K, n), eq (K,)). Inequality rows of ``qp`` are ignored."""
     fixed = S > 0
     values = np.where(fixed, np.where(S == 1, qp.lb, qp.ub), 0.0)  # (K, n)
     u = np.where(fixed, values, qp.uhat)
@@ -92,16 +133,46 @@ def enumerate_active_sets(qp: StepQP, feas_tol: float) -> tuple[np.ndarray | Non
         eq = np.abs(u @ qp.A.T - qp.b).max(axis=1)
     else:
         eq = np.zeros(len(S))
-    ok = (
-        (eq <= feas_tol) & (u >= qp.lb - feas_tol).all(axis=1) & (u <= qp.ub + feas_tol).all(axis=1)
-    )
-    info = {"method": "enumeration", "active_sets_tried": int(len(S))}
-    if not ok.any():
+    return u, eq
+
+
+def _enumerate_with_rows(
+    qp: StepQP, S: np.ndarray, feas_tol: float
+) -> tuple[np.ndarray | None, dict]:
+    """Enumeration over the bound states ``S`` times every subset of the inequality rows
+    (each held as an equality); the feasible candidate of least cost wins."""
+    assert qp.C is not None and qp.d is not None
+    p = qp.p
+    tol_rows = feas_tol * np.maximum(np.linalg.norm(qp.C, axis=1), 1.0)
+    best: tuple[float, np.ndarray, list[int], list[int]] | None = None
+    tried = 0
+    for subset in itertools.product((False, True), repeat=p):
+        rows = np.array(subset, dtype=bool)
+        sub = with_rows_as_equalities(qp, rows)
+        u, eq = _solve_states(sub, S)
+        tried += len(S)
+        ok = (
+            (eq <= feas_tol)
+            & (u >= qp.lb - feas_tol).all(axis=1)
+            & (u <= qp.ub + feas_tol).all(axis=1)
+            & (u @ qp.C.T <= qp.d + tol_rows).all(axis=1)
+        )
+        if not ok.any():
+            continue
+        f = np.where(ok, ((u - qp.uhat) ** 2 * qp.G).sum(axis=1), np.inf)
+        k = int(np.argmin(f))
+        if best is None or f[k] < best[0]:
+            best = (float(f[k]), u[k], S[k].astype(int).tolist(), rows.astype(int).tolist())
+    info: dict = {"method": "enumeration", "active_sets_tried": tried}
+    if best is None:
         return None, info
-    f = np.where(ok, ((u - qp.uhat) ** 2 * qp.G).sum(axis=1), np.inf)
-    k = int(np.argmin(f))
-    info["active_set"] = S[k].astype(int).tolist()
-    return np.clip(u[k], qp.lb, qp.ub), info
+    info["active_set"], info["active_rows"] = best[2], best[3]
+    return np.clip(best[1], qp.lb, qp.ub), info
+
+
+def enumeration_size(qp: StepQP) -> int:
+    """Active sets the enumeration would try: 3^n, times 2^p with inequality rows."""
+    return 3**qp.n * 2**qp.p
 
 
 class ReferenceSolver(Solver):
@@ -117,10 +188,14 @@ class ReferenceSolver(Solver):
 
     def _solve(self, qp: StepQP) -> Solution:
         enumerate_up_to = int(self.settings.get("enumerate_up_to", 8))
+        enumerate_sets = int(self.settings.get("enumerate_sets", 20000))
         kkt_tol = float(self.settings.get("kkt_tol", 1e-9))
         feas_tol = 1e-10 * _scale(qp)
         t0 = clock()
-        if qp.n <= enumerate_up_to:
+        small = qp.n <= enumerate_up_to
+        if qp.has_inequalities:
+            small = small and enumeration_size(qp) <= enumerate_sets
+        if small:
             u, info = enumerate_active_sets(qp, feas_tol)
             elapsed = clock() - t0
             if u is None:
@@ -136,6 +211,9 @@ class ReferenceSolver(Solver):
             "bound": res.bound,
             "stationarity": res.stationarity,
         }
+        if qp.has_inequalities:
+            info["kkt"]["inequality"] = res.inequality
+            info["kkt"]["complementarity"] = res.complementarity
         scale = _scale(qp) * max(1.0, float(np.max(qp.G)))
         if res.primal > kkt_tol * _scale(qp) or res.stationarity > kkt_tol * scale:
             info["reason"] = "KKT check failed"
@@ -155,6 +233,10 @@ class ReferenceSolver(Solver):
         fin_lb, fin_ub = np.isfinite(qp.lb), np.isfinite(qp.ub)
         C = np.hstack([qp.A.T, np.eye(n)[:, fin_lb], -np.eye(n)[:, fin_ub]])
         d = np.concatenate([qp.b, qp.lb[fin_lb], -qp.ub[fin_ub]])
+        if qp.has_inequalities:
+            assert qp.C is not None and qp.d is not None
+            C = np.hstack([C, -qp.C.T])  # quadprog: C' x >= d, so -C u >= -d
+            d = np.concatenate([d, -qp.d])
         try:
             x = quadprog.solve_qp(np.diag(2.0 * qp.G), 2.0 * qp.G * qp.uhat, C, d, meq=qp.m)[0]
         except ValueError as exc:
@@ -166,11 +248,15 @@ class ReferenceSolver(Solver):
         at_lb = fin_lb & (x <= qp.lb + tol)
         at_ub = fin_ub & (x >= qp.ub - tol) & ~at_lb
         fixed = at_lb | at_ub
-        u, eq = solve_on_active_set(qp, fixed, np.where(at_lb, qp.lb, qp.ub)[fixed])
-        return np.clip(u, qp.lb, qp.ub), {
-            "method": "quadprog+kkt",
-            "active_set": (at_lb * 1 + at_ub * 2).tolist(),
-        }
+        info: dict = {"method": "quadprog+kkt", "active_set": (at_lb * 1 + at_ub * 2).tolist()}
+        target = qp
+        if qp.has_inequalities:
+            assert qp.C is not None and qp.d is not None
+            rows = qp.d - qp.C @ x <= tol * np.maximum(np.linalg.norm(qp.C, axis=1), 1.0)
+            target = with_rows_as_equalities(qp, rows)
+            info["active_rows"] = rows.astype(int).tolist()
+        u, eq = solve_on_active_set(target, fixed, np.where(at_lb, qp.lb, qp.ub)[fixed])
+        return np.clip(u, qp.lb, qp.ub), info
 
 
 register(ReferenceSolver)
