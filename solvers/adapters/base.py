@@ -16,6 +16,12 @@ import numpy as np
 
 from ..base import Solver
 from ..problem import StepQP
+from ..solution import Solution, Status
+
+#: a vector reported as a solution of a problem with rows C u <= d that violates a row by
+#: more than this (relative to max(1, |d_j|)) is a wrong claim, not an inaccuracy: measured,
+#: casadi-daqp reports success on 0 u <= -1 and returns a point (it drops zero rows)
+ROW_CLAIM_TOL = 1e-3
 
 
 class BareLoop:
@@ -62,3 +68,29 @@ class LibrarySolver(Solver):
 
     family: ClassVar[str] = "library"
     bare_loop: ClassVar[type[BareLoop] | None] = None
+
+    def solve(self, qp: StepQP) -> Solution:
+        """``Solver.solve``, then, on a problem with rows ``C u <= d``, a vector that
+        violates a row grossly (``ROW_CLAIM_TOL``) is turned into status ``error`` (the
+        library's status kept in ``info["claimed_status"]``). Without rows: unchanged."""
+        sol = super().solve(qp)
+        if not (qp.has_inequalities and sol.ok and sol.u is not None):
+            return sol
+        assert qp.C is not None and qp.d is not None
+        excess = (qp.C @ sol.u - qp.d) / np.maximum(1.0, np.abs(qp.d))
+        j = int(np.argmax(excess))
+        if excess[j] <= ROW_CLAIM_TOL:
+            return sol
+        info = {
+            **sol.info,
+            "claimed_status": sol.status.value,
+            "reason": f"reported {sol.status.value} but violates row {j} of C u <= d by "
+            f"{float(qp.C[j] @ sol.u - qp.d[j]):.3g}",
+        }
+        return Solution(
+            Status.ERROR,
+            iterations=sol.iterations,
+            setup_time=sol.setup_time,
+            solve_time=sol.solve_time,
+            info=info,
+        )

@@ -17,6 +17,11 @@ step took 8 instead of 6 (measured; docs/SOLVERS.md).
 ``casadi-<plugin>``: ``conic`` with H = diag sparsity (2G) and A dense (m x n), the
 bounds as lbx / ubx, the equalities as lba = uba = b; x0 / lam_x0 / lam_a0 from the previous
 solution (plugins that cannot use them ignore them).
+
+General inequality rows ``C u <= d``: ``casadi-ipopt`` gets them as a second constraint
+block ``C u - d`` in [-inf, 0] (C and d appended to p); ``casadi-<plugin>`` stacks them
+under A (``[A; C]`` dense, ``lba = [b; -inf]``, ``uba = [b; d]``). Both are then built
+per (n, m, p); without rows (p = 0) the functions and calls are exactly the ones above.
 """
 
 from __future__ import annotations
@@ -113,19 +118,22 @@ def build_conic(plugin: str, n: int, m: int, options: dict[str, Any]) -> Buffere
         return Buffered(ca.conic("qp", plugin, structure, options))
 
 
-def build_ipopt(n: int, m: int, options: dict[str, Any]) -> Buffered:
+def build_ipopt(n: int, m: int, options: dict[str, Any], p: int = 0) -> Buffered:
     """IPOPT through ``casadi.nlpsol`` for (n, m): variables u (n), parameters
-    p = [G; uhat; vec(A) (column-major); b], cost ``sum G (u - uhat)^2``, ``A u - b = 0``."""
+    p = [G; uhat; vec(A) (column-major); b], cost ``sum G (u - uhat)^2``, ``A u - b = 0``.
+    With ``p`` > 0 inequality rows, p also holds ``vec(C); d`` and g is ``[A u - b; C u - d]``
+    (the caller sets lbg = [0; -inf], ubg = 0)."""
     u = ca.SX.sym("u", n)
     G, uhat = ca.SX.sym("G", n), ca.SX.sym("uhat", n)
     A, b = ca.SX.sym("A", m, n), ca.SX.sym("b", m)
     d = u - uhat
-    nlp = {
-        "x": u,
-        "p": ca.vertcat(G, uhat, ca.vec(A), b),
-        "f": ca.dot(G, d * d),
-        "g": ca.mtimes(A, u) - b,
-    }
+    params = ca.vertcat(G, uhat, ca.vec(A), b)
+    g = ca.mtimes(A, u) - b
+    if p:
+        C, dd = ca.SX.sym("C", p, n), ca.SX.sym("d", p)
+        params = ca.vertcat(params, ca.vec(C), dd)
+        g = ca.vertcat(g, ca.mtimes(C, u) - dd)
+    nlp = {"x": u, "p": params, "f": ca.dot(G, d * d), "g": g}
     return Buffered(ca.nlpsol("step", "ipopt", nlp, options))
 
 
@@ -219,7 +227,7 @@ class CasadiConicSolver(LibrarySolver):
 
     def _reset(self) -> None:
         self._fn: Buffered | None = None
-        self._shape: tuple[int, int] | None = None
+        self._shape: tuple[int, ...] | None = None
 
     def library_options(self) -> dict[str, Any]:
         """The options dict given to ``casadi.conic``: quiet options, then this solver's
@@ -238,14 +246,18 @@ class CasadiConicSolver(LibrarySolver):
         return build_conic(self.plugin, n, m, self.library_options())
 
     def _solve(self, qp: StepQP) -> Solution:
-        shape = (qp.n, qp.m)
+        p = qp.p
+        shape: tuple[int, ...] = (qp.n, qp.m) if p == 0 else (qp.n, qp.m, p)
         setup_time = 0.0
         if shape != self._shape:
             t0 = clock()
-            self._fn = self._build(*shape)
+            self._fn = self._build(qp.n, qp.m + p)
             setup_time = clock() - t0
             self._shape = shape
-            self._a_cols = self._fn.inp["a"].reshape(qp.n, qp.m)  # view: nonzeros of A by column
+            # view: nonzeros of [A; C] by column
+            self._a_cols = self._fn.inp["a"].reshape(qp.n, qp.m + p)
+            if p:
+                self._fn.inp["lba"][qp.m :] = -np.inf
         f = self._fn
         assert f is not None  # built above on this shape's first step
         inp = f.inp
@@ -253,9 +265,18 @@ class CasadiConicSolver(LibrarySolver):
         np.multiply(qp.G, 2.0, out=h)
         np.multiply(h, qp.uhat, out=inp["g"])
         np.negative(inp["g"], out=inp["g"])
-        self._a_cols[:] = qp.A.T
-        inp["lba"][:] = qp.b
-        inp["uba"][:] = qp.b
+        if p:
+            assert qp.C is not None and qp.d is not None
+            m = qp.m
+            self._a_cols[:, :m] = qp.A.T
+            self._a_cols[:, m:] = qp.C.T
+            inp["lba"][:m] = qp.b
+            inp["uba"][:m] = qp.b
+            inp["uba"][m:] = qp.d
+        else:
+            self._a_cols[:] = qp.A.T
+            inp["lba"][:] = qp.b
+            inp["uba"][:] = qp.b
         inp["lbx"][:] = qp.lb
         inp["ubx"][:] = qp.ub
         t0 = clock()
@@ -296,7 +317,7 @@ class CasadiIpoptSolver(LibrarySolver):
 
     def _reset(self) -> None:
         self._fn: Buffered | None = None
-        self._shape: tuple[int, int] | None = None
+        self._shape: tuple[int, ...] | None = None
 
     def library_options(self) -> dict[str, Any]:
         """The options dict given to ``casadi.nlpsol``: quiet, constant derivatives, then
@@ -317,18 +338,21 @@ class CasadiIpoptSolver(LibrarySolver):
             opts[k if own else f"ipopt.{k}"] = v
         return opts
 
-    def _build(self, n: int, m: int) -> Buffered:
-        return build_ipopt(n, m, self.library_options())
+    def _build(self, n: int, m: int, p: int = 0) -> Buffered:
+        return build_ipopt(n, m, self.library_options(), p)
 
     def _solve(self, qp: StepQP) -> Solution:
-        n, m = qp.n, qp.m
+        n, m, k = qp.n, qp.m, qp.p
+        shape: tuple[int, ...] = (n, m) if k == 0 else (n, m, k)
         setup_time = 0.0
-        if (n, m) != self._shape:
+        if shape != self._shape:
             t0 = clock()
-            self._fn = self._build(n, m)
+            self._fn = self._build(n, m, k)
             setup_time = clock() - t0
-            self._shape = (n, m)
+            self._shape = shape
             self._warm = False
+            if k:
+                self._fn.inp["lbg"][m:] = -np.inf  # C u - d <= 0; A u - b = 0 (zeros)
         f = self._fn
         assert f is not None  # built above on this shape's first step
         inp, out = f.inp, f.out
@@ -336,7 +360,14 @@ class CasadiIpoptSolver(LibrarySolver):
         p[:n] = qp.G
         p[n : 2 * n] = qp.uhat
         p[2 * n : 2 * n + m * n].reshape(n, m)[:] = qp.A.T  # column-major vec(A)
-        p[2 * n + m * n :] = qp.b
+        if k:
+            assert qp.C is not None and qp.d is not None
+            o = 2 * n + m * n
+            p[o : o + m] = qp.b
+            p[o + m : o + m + k * n].reshape(n, k)[:] = qp.C.T  # column-major vec(C)
+            p[o + m + k * n :] = qp.d
+        else:
+            p[2 * n + m * n :] = qp.b
         inp["lbx"][:] = qp.lb
         inp["ubx"][:] = qp.ub
         if not self._warm:

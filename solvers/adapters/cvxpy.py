@@ -5,6 +5,7 @@ Problem, built once per structure (n, m, which bounds are finite)::
     minimise   G @ square(u) + c @ u          (Parameters G >= 0, c = -2 G uhat)
     subject to A @ u == b                     (Parameters A, b; omitted when m = 0)
                u[i] >= lb[i], u[j] <= ub[j]   (Parameters, finite bounds only)
+               C @ u <= d                     (Parameters C, d; only with rows, p > 0)
 
 It is DPP (checked at build: ``problem.is_dpp()``), so CVXPY canonicalises it once and
 later steps only apply the new parameter values to the cached canonical program. The
@@ -95,7 +96,7 @@ QUIET_OPTIONS: dict[str, dict[str, Any]] = {"HIGHS": {"output_flag": False}}
 class Parametrised:
     """The DPP problem for one structure, and its Parameters."""
 
-    def __init__(self, n: int, m: int, lb_idx: np.ndarray, ub_idx: np.ndarray) -> None:
+    def __init__(self, n: int, m: int, lb_idx: np.ndarray, ub_idx: np.ndarray, p: int = 0) -> None:
         self.u = cp.Variable(n, name="u")
         self.G = cp.Parameter(n, nonneg=True, name="G")
         self.c = cp.Parameter(n, name="c")
@@ -114,6 +115,11 @@ class Parametrised:
         if ub_idx.size:
             self.ub = cp.Parameter(ub_idx.size, name="ub")
             cons.append(self.u[ub_idx] <= self.ub)
+        self.C: cp.Parameter | None = None
+        self.d: cp.Parameter | None = None
+        if p:
+            self.C, self.d = cp.Parameter((p, n), name="C"), cp.Parameter(p, name="d")
+            cons.append(self.C @ self.u <= self.d)
         self.problem = cp.Problem(cp.Minimize(self.G @ cp.square(self.u) + self.c @ self.u), cons)
         if not self.problem.is_dpp():  # pragma: no cover - guards the formulation above
             raise AssertionError("cvxpy step problem is not DPP")
@@ -129,11 +135,16 @@ class Parametrised:
             self.lb.value = qp.lb[self.lb_idx]
         if self.ub is not None:
             self.ub.value = qp.ub[self.ub_idx]
+        if self.C is not None:
+            assert self.d is not None and qp.C is not None  # C and d exist together (p > 0)
+            self.C.value = qp.C
+            self.d.value = qp.d
 
 
 def structure(qp: StepQP) -> tuple:
     """What forces a new CVXPY problem: sizes and which bounds are finite."""
-    return (qp.n, qp.m, np.isfinite(qp.lb).tobytes(), np.isfinite(qp.ub).tobytes())
+    key: tuple = (qp.n, qp.m, np.isfinite(qp.lb).tobytes(), np.isfinite(qp.ub).tobytes())
+    return key if qp.p == 0 else (*key, qp.p)
 
 
 class BareCvxpy(BareLoop):
@@ -206,7 +217,11 @@ class CvxpySolver(LibrarySolver):
         if key != self._key:
             t0 = clock()
             p = Parametrised(
-                qp.n, qp.m, np.flatnonzero(np.isfinite(qp.lb)), np.flatnonzero(np.isfinite(qp.ub))
+                qp.n,
+                qp.m,
+                np.flatnonzero(np.isfinite(qp.lb)),
+                np.flatnonzero(np.isfinite(qp.ub)),
+                qp.p,
             )
             p.set(qp)
             data, chain, inverse = p.problem.get_problem_data(self.backend, solver_opts=opts)

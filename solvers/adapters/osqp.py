@@ -6,7 +6,11 @@ Form passed to OSQP: ``min 1/2 u'Pu + q'u  s.t.  l <= C u <= h`` with ``P = 2 di
 rows. ``A`` is stored dense (all m*n entries structural, zeros included), so the sparsity
 pattern depends on (n, m) only and an entry of A crossing zero never forces a new set-up.
 
-Life cycle: the first step, and any step whose (n, m) differs from the last, calls
+General inequality rows ``C u <= d`` (p of them) go between the equalities and the bounds:
+``[A; C; I]`` with ``l = [b; -inf; lb]``, ``h = [b; d; ub]`` (C dense too). With p = 0 the
+matrices, buffers and calls are exactly those above.
+
+Life cycle: the first step, and any step whose (n, m, p) differs from the last, calls
 ``setup`` (timed as ``setup_time``); every other step calls ``update(q, l, u, Px, Ax)``
 then ``solve`` (both timed as ``solve_time``). OSQP warm-starts from its previous iterate
 by itself (``warm_starting``, on by default); after a step that did not succeed the
@@ -48,7 +52,8 @@ def osqp_structure(n: int, m: int) -> tuple[sp.csc_matrix, sp.csc_matrix]:
     """Empty-valued CSC matrices with OSQP's structure for (n, m): P (n x n, diagonal,
     upper triangle) and C = [A; I] ((m + n) x n, A dense). Column j of C holds rows
     0..m-1 (A[:, j]) then row m + j (the bound), so ``C.data.reshape(n, m + 1)`` is
-    ``[A.T | 1]``."""
+    ``[A.T | 1]``. With inequality rows, pass m = (equalities + rows): ``[A; C]`` is one
+    dense block."""
     P = sp.csc_matrix((np.ones(n), np.arange(n), np.arange(n + 1)), shape=(n, n))
     rows = np.empty((n, m + 1), dtype=np.int64)
     rows[:, :m] = np.arange(m)
@@ -120,25 +125,39 @@ class OSQPSolver(LibrarySolver):
 
     def _reset(self) -> None:
         self._prob: osqp.OSQP | None = None
-        self._shape: tuple[int, int] | None = None
+        self._shape: tuple[int, ...] | None = None
         self._last_ok: tuple[np.ndarray, np.ndarray] | None = None
         self._last_failed = False
 
-    def _allocate(self, n: int, m: int) -> None:
+    def _allocate(self, n: int, m: int, p: int = 0) -> None:
         """Buffers OSQP reads from at each update; filled in place by ``_fill``."""
         self._q = np.empty(n)
-        self._l = np.empty(m + n)
-        self._u = np.empty(m + n)
+        self._l = np.empty(m + p + n)
+        self._u = np.empty(m + p + n)
         self._Px = np.empty(n)
-        self._Ax = np.ones(n * (m + 1))
-        self._Ax_cols = self._Ax.reshape(n, m + 1)  # view: [A.T | 1]
+        self._Ax = np.ones(n * (m + p + 1))
+        self._Ax_cols = self._Ax.reshape(n, m + p + 1)  # view: [A.T | C.T | 1]
         self._m = m
+        self._p = p
+        if p:
+            self._l[m : m + p] = -np.inf
 
     def _fill(self, qp: StepQP) -> None:
         m = self._m
         np.multiply(qp.G, 2.0, out=self._Px)
         np.multiply(self._Px, qp.uhat, out=self._q)
         np.negative(self._q, out=self._q)
+        if self._p:
+            assert qp.C is not None and qp.d is not None
+            mp = m + self._p
+            self._l[:m] = qp.b
+            self._l[mp:] = qp.lb
+            self._u[:m] = qp.b
+            self._u[m:mp] = qp.d
+            self._u[mp:] = qp.ub
+            self._Ax_cols[:, :m] = qp.A.T
+            self._Ax_cols[:, m:mp] = qp.C.T
+            return
         self._l[:m] = qp.b
         self._l[m:] = qp.lb
         self._u[:m] = qp.b
@@ -146,12 +165,12 @@ class OSQPSolver(LibrarySolver):
         self._Ax_cols[:, :m] = qp.A.T
 
     def _solve(self, qp: StepQP) -> Solution:
-        shape = (qp.n, qp.m)
+        shape: tuple[int, ...] = (qp.n, qp.m) if qp.p == 0 else (qp.n, qp.m, qp.p)
         setup_time = 0.0
         if shape != self._shape:
             self._allocate(*shape)
             self._fill(qp)
-            P, C = osqp_structure(*shape)
+            P, C = osqp_structure(qp.n, qp.m + qp.p)
             # Copies: update(Px=, Ax=) later replaces the .data of the matrices given to
             # setup (OSQP keeps them for derivatives), so they must not be our buffers.
             P.data[:] = self._Px
@@ -171,7 +190,7 @@ class OSQPSolver(LibrarySolver):
             assert prob is not None  # set up on this shape's first step
             self._fill(qp)
             if self._last_failed:
-                x, y = self._last_ok or (np.zeros(qp.n), np.zeros(qp.n + qp.m))
+                x, y = self._last_ok or (np.zeros(qp.n), np.zeros(qp.n + qp.m + qp.p))
                 prob.warm_start(x=x, y=y)
             t0 = clock()
             prob.update(q=self._q, l=self._l, u=self._u, Px=self._Px, Ax=self._Ax)

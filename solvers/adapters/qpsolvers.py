@@ -9,6 +9,9 @@ pattern) for the sparse-only ones (clarabel, highs, osqp, scs). ``initvals`` (th
 step's solution) is passed to the backends whose qpsolvers wrapper uses it (cvxopt, daqp,
 osqp, proxqp, scs) and not to the others, whose wrappers ignore it (and some warn).
 
+General inequality rows ``C u <= d`` are qpsolvers' own ``G x <= h`` (dense or CSC like
+A); without rows (p = 0) the Problem is built exactly as before (G, h None).
+
 Times: ``solve_time`` is qpsolvers' own ``Solution.solve_time`` (perf_counter around the
 backend's solve call); qpsolvers' ``build_time`` (conversion and backend set-up, paid at
 every step) is in ``info["build_time"]`` and the whole ``solve_problem`` call, timed here,
@@ -103,8 +106,10 @@ def map_status(found: bool | None, raw: str, has_x: bool) -> Status:
 class _Arrays:
     """The qpsolvers.Problem for one (n, m) and the buffers it points to."""
 
-    def __init__(self, n: int, m: int, sparse: bool) -> None:
+    def __init__(self, n: int, m: int, sparse: bool, p: int = 0) -> None:
         self.q, self.b = np.zeros(n), np.zeros(m)
+        self.h = np.zeros(p)
+        self.Gm: Any = None
         self.lb, self.ub = np.zeros(n), np.zeros(n)
         if sparse:
             self.P = sp.csc_matrix((np.ones(n), np.arange(n), np.arange(n + 1)), shape=(n, n))
@@ -114,16 +119,25 @@ class _Arrays:
                 (np.ones(m * n), np.tile(np.arange(m), n), np.arange(n + 1) * m), shape=(m, n)
             )
             self.A_cols = self.A.data.reshape(n, m)  # row j of this view is column j of A
+            if p:
+                self.Gm = sp.csc_matrix(
+                    (np.ones(p * n), np.tile(np.arange(p), n), np.arange(n + 1) * p), shape=(p, n)
+                )
+                self.G_cols = self.Gm.data.reshape(n, p)
         else:
             self.P = np.zeros((n, n))
             self.P_diag = self.P.reshape(-1)[:: n + 1]  # view of the diagonal
             self.A = np.zeros((m, n))
             self.A_cols = self.A.T
+            if p:
+                self.Gm = np.zeros((p, n))
+                self.G_cols = self.Gm.T
+        self.p = p
         self.problem = qpsolvers.Problem(
             self.P,
             self.q,
-            None,
-            None,
+            self.Gm if p else None,
+            self.h if p else None,
             self.A if m else None,
             self.b if m else None,
             self.lb,
@@ -138,6 +152,10 @@ class _Arrays:
         self.b[:] = qp.b
         self.lb[:] = qp.lb
         self.ub[:] = qp.ub
+        if self.p:
+            assert qp.C is not None and qp.d is not None
+            self.G_cols[:] = qp.C.T
+            self.h[:] = qp.d
 
 
 class BareQpsolvers(BareLoop):
@@ -192,13 +210,14 @@ class QpsolversSolver(LibrarySolver):
 
     def _reset(self) -> None:
         self._arr: _Arrays | None = None
-        self._shape: tuple[int, int] | None = None
+        self._shape: tuple[int, ...] | None = None
         self._x: np.ndarray | None = None  # last successful solution, for initvals
 
     def _solve(self, qp: StepQP) -> Solution:
-        shape = (qp.n, qp.m)
+        shape: tuple[int, ...] = (qp.n, qp.m) if qp.p == 0 else (qp.n, qp.m, qp.p)
         if shape != self._shape:
-            self._arr, self._shape, self._x = _Arrays(qp.n, qp.m, self._sparse), shape, None
+            self._arr = _Arrays(qp.n, qp.m, self._sparse, qp.p)
+            self._shape, self._x = shape, None
         arr = self._arr
         assert arr is not None  # allocated above on this shape's first step
         arr.fill(qp)

@@ -9,7 +9,9 @@ Eqs (7)-(10) of the paper (Eq (8) read as ``z_j' = -2 gamma_j z_j``, see NOTES.m
     gamma_j'= k_gamma (h_j(u) + z_j^2)                                (10)
 
 ``h`` holds one row per finite bound, in the paper's order (``u_i - ub_i``, then
-``lb_i - u_i``, for each i); the gains k are 1 in the paper. Integrated in time by a
+``lb_i - u_i``, for each i), then one row per general inequality ``C_k u - d_k`` of the
+problem (the paper's own device for h(u) <= 0: a multiplier neuron and a slack neuron per
+row); the gains k are 1 in the paper. Integrated in time by a
 compiled kernel (``solvers.networks.multiplier_kernel``): explicit Euler by default, or symplectic
 Euler or RK4. ``lagrangian-mdmm`` (``solvers.networks.lagrangian_mdmm``) adds Platt & Barr's
 penalty.
@@ -61,6 +63,17 @@ def _z0(v: Any) -> Any:
             "'auto' or a finite non-zero number (z = 0 is a fixed point of z' = -2 gamma z)"
         )
     return x
+
+
+def general_rows(qp: StepQP) -> tuple[np.ndarray, np.ndarray]:
+    """The rows ``C u <= d`` as read-only float arrays ((p, n), (p,)); (0, n) and (0,)
+    without rows (read-only like StepQP's, so that the kernel has one signature)."""
+    if qp.C is None or qp.d is None:
+        C, d = np.zeros((0, qp.n)), np.zeros(0)
+        C.setflags(write=False)
+        d.setflags(write=False)
+        return C, d
+    return qp.C, qp.d
 
 
 def bound_rows(qp: StepQP) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -138,6 +151,7 @@ class LagrangianNetwork(NetworkSolver):
     def _compile(cls) -> None:
         qp = tiny_problem()
         idx, sgn, bnd = bound_rows(qp)
+        Cm, dm = general_rows(qp)
         x = np.concatenate([qp.uhat, np.zeros(qp.m), np.zeros(idx.size), np.ones(idx.size)])
         for scheme in K.SCHEMES.values():
             settings = K.Settings(
@@ -152,16 +166,21 @@ class LagrangianNetwork(NetworkSolver):
                 blowup=1e12,
                 check_every=2,
             )
-            K.integrate(x.copy(), qp.G, qp.uhat, qp.A, qp.b, idx, sgn, bnd, settings, np.zeros(6))
+            K.integrate(
+                x.copy(), qp.G, qp.uhat, qp.A, qp.b, idx, sgn, bnd, Cm, dm, settings, np.zeros(6)
+            )
 
     def _cold_state(
         self, qp: StepQP, idx: np.ndarray, sgn: np.ndarray, bnd: np.ndarray
     ) -> np.ndarray:
         c = self.cfg
         u0 = np.clip(qp.uhat if c["u0"] == "uhat" else np.zeros(qp.n), qp.lb, qp.ub)
-        p = idx.size
+        p = idx.size + qp.p
         if c["z0"] == "auto":
             h = sgn * (u0[idx] - bnd)
+            if qp.p:
+                assert qp.C is not None and qp.d is not None
+                h = np.concatenate([h, qp.C @ u0 - qp.d])
             z = np.maximum(np.sqrt(np.maximum(-h, 0.0)), c["z_min"])
         else:
             z = np.full(p, c["z0"])
@@ -171,10 +190,11 @@ class LagrangianNetwork(NetworkSolver):
         c = self.cfg
         t0 = clock()
         idx, sgn, bnd = bound_rows(qp)
-        key = (qp.n, qp.m, idx.tobytes(), sgn.tobytes())
+        Cm, dm = general_rows(qp)
+        key = (qp.n, qp.m, idx.tobytes(), sgn.tobytes(), qp.p)
         if c["warm_start"] and self._x is not None and key == self._key:
             x = self._x
-            oz = qp.n + qp.m + idx.size
+            oz = qp.n + qp.m + idx.size + qp.p
             z = x[oz:]
             z[:] = np.where(z < 0, -1.0, 1.0) * np.maximum(np.abs(z), c["z_min"])
             warm = True
@@ -188,6 +208,13 @@ class LagrangianNetwork(NetworkSolver):
             A, b = A / rs[:, None], b / rs
             A.setflags(write=False)  # read-only like StepQP's: one compiled signature
             b.setflags(write=False)
+        rc = None
+        if c["row_scaling"] == "unit" and qp.p:
+            rc = np.linalg.norm(Cm, axis=1)
+            rc[rc == 0] = 1.0
+            Cm, dm = Cm / rc[:, None], dm / rc
+            Cm.setflags(write=False)
+            dm.setflags(write=False)
         settings = K.Settings(
             c=self._penalty(),
             k_beta=c["gain_beta"],
@@ -200,7 +227,9 @@ class LagrangianNetwork(NetworkSolver):
             blowup=c["blowup"],
             check_every=c["check_every"],
         )
-        outcome, steps = K.integrate(x, qp.G, qp.uhat, A, b, idx, sgn, bnd, settings, self._res)
+        outcome, steps = K.integrate(
+            x, qp.G, qp.uhat, A, b, idx, sgn, bnd, Cm, dm, settings, self._res
+        )
         solve_time = clock() - t0  # the whole network run; nothing is set up per problem
         r = self._res
         n = qp.n
@@ -220,13 +249,16 @@ class LagrangianNetwork(NetworkSolver):
         )
         if outcome == K.CONVERGED:
             self._x, self._key = x, key
-            p = idx.size
+            p = idx.size + qp.p
             beta = x[n : n + qp.m] if rs is None else x[n : n + qp.m] / rs
             info["multipliers"] = {
                 "beta": beta.tolist(),
                 "gamma": x[n + qp.m : n + qp.m + p].tolist(),
                 "z": x[n + qp.m + p :].tolist(),
             }
+            if qp.p:
+                nu = x[n + qp.m + idx.size : n + qp.m + p]
+                info["multipliers"]["row_gamma"] = (nu if rc is None else nu / rc).tolist()
             return Solution(
                 Status.OPTIMAL, u=x[:n], iterations=steps, solve_time=solve_time, info=info
             )

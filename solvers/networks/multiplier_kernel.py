@@ -5,6 +5,10 @@ neurons for ``g(u) = A u - b = 0``, and for each finite bound row j one multipli
 ``gamma_j`` and one slack neuron ``z_j`` turning ``h_j(u) <= 0`` into ``h_j + z_j^2 = 0``.
 Bound row j acts on variable ``idx[j]`` with sign ``sgn[j]``:
 ``h_j(u) = sgn[j] * (u[idx[j]] - bnd[j])`` (+1: ``u - ub``; -1: ``lb - u``).
+General inequality rows ``C u <= d`` (pc of them, ``Cm`` (pc, n), ``dm`` (pc,)) come after
+the pb bound rows, with the same device (one multiplier and one slack neuron each):
+``h_{pb+k}(u) = C_k u - d_k``. With pc = 0 every loop over them is empty, so the
+arithmetic of a problem without rows is exactly what it was before they existed.
 
 With the Lagrangian ``L = f + beta.g + gamma.(h + z^2)`` and the penalty weight ``c``
 (``c = 0`` is the basic method, Eqs (7)-(10) of the paper; ``c > 0`` is the modified
@@ -74,9 +78,11 @@ class Settings(NamedTuple):
 
 
 @njit(cache=True, inline="always")
-def field(x, out, G, uhat, A, b, idx, sgn, bnd, c, kb, kg, n, m, p):
-    """Write the vector field at ``x`` into ``out`` (both length n + m + 2p)."""
+def field(x, out, G, uhat, A, b, idx, sgn, bnd, Cm, dm, c, kb, kg, n, m, p):
+    """Write the vector field at ``x`` into ``out`` (both length n + m + 2p); p counts
+    the bound rows and then the rows of ``Cm``."""
     ob, og, oz = n, n + m, n + m + p
+    pb = idx.shape[0]
     for i in range(n):
         out[i] = -2.0 * G[i] * (x[i] - uhat[i])
     for k in range(m):
@@ -87,17 +93,28 @@ def field(x, out, G, uhat, A, b, idx, sgn, bnd, c, kb, kg, n, m, p):
         wk = x[ob + k] + c * gk
         for i in range(n):
             out[i] -= A[k, i] * wk
-    for j in range(p):
+    for j in range(pb):
         zj = x[oz + j]
         ej = sgn[j] * (x[idx[j]] - bnd[j]) + zj * zj
         out[og + j] = kg * ej
         wj = x[og + j] + c * ej
         out[idx[j]] -= sgn[j] * wj
         out[oz + j] = -2.0 * zj * wj
+    for j in range(pb, p):
+        k = j - pb
+        zj = x[oz + j]
+        ej = -dm[k] + zj * zj
+        for i in range(n):
+            ej += Cm[k, i] * x[i]
+        out[og + j] = kg * ej
+        wj = x[og + j] + c * ej
+        for i in range(n):
+            out[i] -= Cm[k, i] * wj
+        out[oz + j] = -2.0 * zj * wj
 
 
 @njit(cache=True)
-def residuals(x, res, g, grad, G, w, P, uhat, A, b, idx, sgn, bnd, n, m, p):
+def residuals(x, res, g, grad, G, w, P, uhat, A, b, idx, sgn, bnd, Cm, dm, cn, cw, n, m, p):
     """The network's own optimality residuals at ``x``, all in units of u, into ``res``:
 
     res[0] = max(|P g|, |g - A P g|) with ``P = W A^T (A W A^T)^-1``, ``W = 1/(2G)``:
@@ -108,9 +125,13 @@ def residuals(x, res, g, grad, G, w, P, uhat, A, b, idx, sgn, bnd, n, m, p):
     curvature). res[3] = max_j min(|gamma_j| W, z_j^2) (complementarity: a bound that is
     off by z^2 yet pushes with gamma_j). res[4] = max_j max(-gamma_j, 0) W (a bound
     multiplier of the wrong sign). res[5] = max |x|, NaN if any x is (the divergence check).
+    For a row of ``Cm`` the same quantities are turned into units of u by its norm
+    ``cn[k]`` (|h + z^2| / cn: the distance to the row's hyperplane) and by ``cw[k]`` =
+    max_i |C_ki| W_i (the move of u one unit of its multiplier makes).
     ``g`` (length m) and ``grad`` (length n) are scratch.
     """
     ob, og, oz = n, n + m, n + m + p
+    pb = idx.shape[0]
     big = 0.0
     for i in range(n):
         grad[i] = 2.0 * G[i] * (x[i] - uhat[i])
@@ -129,7 +150,7 @@ def residuals(x, res, g, grad, G, w, P, uhat, A, b, idx, sgn, bnd, n, m, p):
     r_h = 0.0
     r_comp = 0.0
     r_neg = 0.0
-    for j in range(p):
+    for j in range(pb):
         zj = x[oz + j]
         gj = x[og + j]
         if not abs(zj) <= big:
@@ -141,6 +162,21 @@ def residuals(x, res, g, grad, G, w, P, uhat, A, b, idx, sgn, bnd, n, m, p):
         wj = w[idx[j]]
         r_comp = max(r_comp, min(abs(gj) * wj, zj * zj))
         r_neg = max(r_neg, max(-gj, 0.0) * wj)
+    for j in range(pb, p):
+        k = j - pb
+        zj = x[oz + j]
+        gj = x[og + j]
+        if not abs(zj) <= big:
+            big = abs(zj)
+        if not abs(gj) <= big:
+            big = abs(gj)
+        hk = -dm[k]
+        for i in range(n):
+            hk += Cm[k, i] * x[i]
+            grad[i] += Cm[k, i] * gj
+        r_h = max(r_h, abs(hk + zj * zj) / cn[k])
+        r_comp = max(r_comp, min(abs(gj) * cw[k], zj * zj / cn[k]))
+        r_neg = max(r_neg, max(-gj, 0.0) * cw[k])
     r_stat = 0.0
     for i in range(n):
         r_stat = max(r_stat, abs(grad[i]) * w[i])
@@ -194,37 +230,40 @@ def equality_map(A, w, n, m):
 
 
 @njit(cache=True)
-def _rk4_step(x, f1, f2, f3, f4, tmp, G, uhat, A, b, idx, sgn, bnd, c, kb, kg, dt, n, m, p):
+def _rk4_step(x, f1, f2, f3, f4, tmp, G, uhat, A, b, idx, sgn, bnd, Cm, dm, c, kb, kg, dt, n, m, p):
     """One classical RK4 step of size ``dt`` from ``x`` (in place); ``f1`` holds the field
     at ``x`` on entry; f2..f4 and ``tmp`` are scratch."""
     N = n + m + 2 * p
     for i in range(N):
         tmp[i] = x[i] + 0.5 * dt * f1[i]
-    field(tmp, f2, G, uhat, A, b, idx, sgn, bnd, c, kb, kg, n, m, p)
+    field(tmp, f2, G, uhat, A, b, idx, sgn, bnd, Cm, dm, c, kb, kg, n, m, p)
     for i in range(N):
         tmp[i] = x[i] + 0.5 * dt * f2[i]
-    field(tmp, f3, G, uhat, A, b, idx, sgn, bnd, c, kb, kg, n, m, p)
+    field(tmp, f3, G, uhat, A, b, idx, sgn, bnd, Cm, dm, c, kb, kg, n, m, p)
     for i in range(N):
         tmp[i] = x[i] + dt * f3[i]
-    field(tmp, f4, G, uhat, A, b, idx, sgn, bnd, c, kb, kg, n, m, p)
+    field(tmp, f4, G, uhat, A, b, idx, sgn, bnd, Cm, dm, c, kb, kg, n, m, p)
     for i in range(N):
         x[i] += dt / 6.0 * (f1[i] + 2.0 * f2[i] + 2.0 * f3[i] + f4[i])
 
 
 @njit(cache=True)
-def integrate(x, G, uhat, A, b, idx, sgn, bnd, settings, res):
+def integrate(x, G, uhat, A, b, idx, sgn, bnd, Cm, dm, settings, res):
     """Integrate from state ``x`` (updated in place) until the residuals settle.
 
     Parameters
     ----------
     x : float64 array (n + m + 2p,)
-        The state (u, beta, gamma, z); the final state on return.
+        The state (u, beta, gamma, z), p = bound rows + rows of ``Cm``; the final state
+        on return.
     G, uhat : float64 arrays (n,)
         The cost's weights and target.
     A : float64 array (m, n); b : float64 array (m,)
         The equality rows ``A u = b``.
     idx : int64 array (p,); sgn, bnd : float64 arrays (p,)
         The bound rows ``h_j = sgn_j (u[idx_j] - bnd_j) <= 0``.
+    Cm : float64 array (pc, n); dm : float64 array (pc,)
+        The general rows ``Cm u <= dm`` (pc = 0: none).
     settings : Settings
         The scalar settings (scheme, dt, gains, tolerances, caps).
     res : float64 array (6,)
@@ -250,11 +289,21 @@ def integrate(x, G, uhat, A, b, idx, sgn, bnd, settings, res):
     check_every = settings.check_every
     n = G.shape[0]
     m = b.shape[0]
-    p = idx.shape[0]
+    pc = dm.shape[0]
+    p = idx.shape[0] + pc
     N = n + m + 2 * p
     w = np.empty(n)
     for i in range(n):
         w[i] = 0.5 / G[i]
+    cn = np.ones(pc)
+    cw = np.zeros(pc)
+    for k in range(pc):
+        s2 = 0.0
+        for i in range(n):
+            s2 += Cm[k, i] * Cm[k, i]
+            cw[k] = max(cw[k], abs(Cm[k, i]) * w[i])
+        if s2 > 0.0:
+            cn[k] = np.sqrt(s2)
     P = equality_map(A, w, n, m)
     g = np.empty(m)
     grad = np.empty(n)
@@ -266,7 +315,7 @@ def integrate(x, G, uhat, A, b, idx, sgn, bnd, settings, res):
     step = 0
     while True:
         if step % check_every == 0 or step == max_steps:
-            residuals(x, res, g, grad, G, w, P, uhat, A, b, idx, sgn, bnd, n, m, p)
+            residuals(x, res, g, grad, G, w, P, uhat, A, b, idx, sgn, bnd, Cm, dm, cn, cw, n, m, p)
             # Divergence first: max() drops NaNs, so residuals of a NaN state read small.
             if not res[5] <= settings.blowup:
                 return DIVERGED, step
@@ -277,7 +326,7 @@ def integrate(x, G, uhat, A, b, idx, sgn, bnd, settings, res):
                 return CONVERGED, step
             if step == max_steps:
                 return MAX_STEPS, step
-        field(x, f1, G, uhat, A, b, idx, sgn, bnd, c, kb, kg, n, m, p)
+        field(x, f1, G, uhat, A, b, idx, sgn, bnd, Cm, dm, c, kb, kg, n, m, p)
         if scheme == EULER:
             for i in range(N):
                 x[i] += dt * f1[i]
@@ -290,9 +339,11 @@ def integrate(x, G, uhat, A, b, idx, sgn, bnd, settings, res):
                 x[i] += dt * f1[i]
             for j in range(p):
                 x[n + m + p + j] += dt * f1[n + m + p + j]
-            field(x, f2, G, uhat, A, b, idx, sgn, bnd, c, kb, kg, n, m, p)
+            field(x, f2, G, uhat, A, b, idx, sgn, bnd, Cm, dm, c, kb, kg, n, m, p)
             for k in range(m + p):
                 x[n + k] += dt * f2[n + k]
         else:
-            _rk4_step(x, f1, f2, f3, f4, tmp, G, uhat, A, b, idx, sgn, bnd, c, kb, kg, dt, n, m, p)
+            _rk4_step(
+                x, f1, f2, f3, f4, tmp, G, uhat, A, b, idx, sgn, bnd, Cm, dm, c, kb, kg, dt, n, m, p
+            )
         step += 1

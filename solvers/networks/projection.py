@@ -14,6 +14,11 @@ so it reaches the equilibrium in a handful of steps; ``scheme="euler"`` integrat
 network by explicit Euler at a fixed dt. Warm start (default): the previous step's
 multipliers, re-fitted to its output, and the step size reached. docs/NETWORKS.md has the
 measurements.
+
+With rows ``C u <= d`` (``qp.has_inequalities``) the network gains one multiplier neuron
+per row, kept >= 0 by a projection: the primal-dual projection network of
+``solvers.networks.primal_dual_kernel`` (settings ``pd_scheme``, ``pd_max_steps``), warm-
+started from the previous step's (lam, nu). Without rows the original kernel runs, unchanged.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from ..base import clock
 from ..problem import StepQP
 from ..registry import register
 from ..solution import Solution, Status
+from . import primal_dual_kernel as PD
 from . import projection_kernel as K
 from .base import (
     NetworkSolver,
@@ -90,6 +96,15 @@ class ProjectionNetwork(NetworkSolver):
             nonnegative_float,
             "regularisation of M relative to its mean diagonal (rank-deficient A)",
         ),
+        "pd_scheme": Setting(
+            "accelerated",
+            choice(*PD.SCHEMES),
+            "with rows C u <= d: accelerated (momentum with restart) or euler (projected "
+            "dual ascent) integration of the primal-dual network",
+        ),
+        "pd_max_steps": Setting(
+            50_000, positive_int, "with rows C u <= d: cap on the primal-dual network's steps"
+        ),
     }
 
     def _validate(self) -> None:
@@ -109,10 +124,13 @@ class ProjectionNetwork(NetworkSolver):
         self._scheme = K.SCHEMES[c["scheme"]]
         self._res = np.zeros(K.N_RES)
         self._u = np.empty(0)
+        self._compiled: set[str] = set()
 
     def _reset(self) -> None:
         self._lam: np.ndarray | None = None
         self._dt_next = 0.0
+        self._y: np.ndarray | None = None  # (lam, nu) of the primal-dual network
+        self._y_shape: tuple[int, int, int] | None = None
 
     @classmethod
     def _compile(cls) -> None:
@@ -144,7 +162,96 @@ class ProjectionNetwork(NetworkSolver):
             np.zeros(K.N_RES),
         )
 
+    @staticmethod
+    def _compile_pd() -> None:
+        qp = tiny_problem()
+        R = np.vstack([qp.A, [[1.0, 0.0]]])
+        R.setflags(write=False)
+        e = np.array([qp.b[0], 0.1])
+        w = 0.5 / qp.G
+        settings = PD.Settings(
+            scheme=PD.ACCELERATED, step=0.5, max_steps=5, tol_primal=1e-9, tol_u=1e-9, blowup=1e12
+        )
+        for scheme in PD.SCHEMES.values():
+            PD.integrate(
+                np.zeros(2),
+                np.empty(2),
+                qp.uhat,
+                w,
+                R,
+                e,
+                qp.lb,
+                qp.ub,
+                np.ones(2),
+                1,
+                settings._replace(scheme=scheme),
+                np.zeros(PD.N_RES),
+            )
+
+    def _solve_rows(self, qp: StepQP) -> Solution:
+        """The primal-dual projection network on a problem with rows (module docstring)."""
+        assert qp.C is not None and qp.d is not None
+        c = self.cfg
+        t0 = clock()
+        m, p = qp.m, qp.p
+        shape = (qp.n, m, p)
+        if c["warm_start"] and self._y is not None and self._y_shape == shape:
+            y = self._y
+        else:
+            y = np.zeros(m + p)
+        R = np.vstack([qp.A, qp.C])
+        e = np.concatenate([qp.b, qp.d])
+        w = 0.5 / qp.G
+        M = (R * w) @ R.T
+        diag = np.diag(M).copy()
+        diag += c["delta_rel"] * max(float(diag.mean()), 1e-300) + 1e-300
+        dinv = 1.0 / diag
+        Ms = M * np.sqrt(dinv)[:, None] * np.sqrt(dinv)[None, :]
+        lmax = float(np.linalg.eigvalsh(Ms)[-1]) if Ms.size else 1.0
+        settings = PD.Settings(
+            scheme=PD.SCHEMES[c["pd_scheme"]],
+            step=1.0 / max(lmax, 1e-12),
+            max_steps=c["pd_max_steps"],
+            tol_primal=self.tol,
+            tol_u=self.tol,
+            blowup=c["blowup"],
+        )
+        if self._u.shape[0] != qp.n:
+            self._u = np.empty(qp.n)
+        res = np.zeros(PD.N_RES)
+        outcome, steps = PD.integrate(
+            y, self._u, qp.uhat, w, R, e, qp.lb, qp.ub, dinv, m, settings, res
+        )
+        solve_time = clock() - t0
+        info = self._first_info(
+            {
+                "residual": {
+                    "primal": float(res[PD.R_PRIMAL]),
+                    "predicted_du": float(res[PD.R_PREDICTED]),
+                },
+                "restarts": int(res[PD.R_RESTARTS]),
+                "scheme": f"primal-dual {c['pd_scheme']}",
+            }
+        )
+        if outcome == PD.CONVERGED:
+            self._y, self._y_shape = y, shape
+            info["multipliers"] = {"lam": y[:m].tolist(), "nu": y[m:].tolist()}
+            return Solution(
+                Status.OPTIMAL, u=self._u, iterations=steps, solve_time=solve_time, info=info
+            )
+        self._y = self._y_shape = None  # never warm-start from a failed run
+        if outcome == PD.MAX_STEPS:
+            info["reason"] = f"not settled within pd_max_steps={c['pd_max_steps']}"
+            return Solution(Status.MAX_ITER, iterations=steps, solve_time=solve_time, info=info)
+        info["reason"] = "diverged (multipliers beyond blowup: the problem may be infeasible)"
+        return Solution(Status.ERROR, iterations=steps, solve_time=solve_time, info=info)
+
     def _solve(self, qp: StepQP) -> Solution:
+        if qp.has_inequalities:
+            if "pd" not in self._compiled:
+                self._compile_pd()
+                self._compiled.add("pd")
+            return self._solve_rows(qp)
         c = self.cfg
         t0 = clock()
         lam = self._lam
