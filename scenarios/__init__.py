@@ -8,8 +8,19 @@
 Units inside: m, rad, s. Files use mm and degrees. See docs/MODEL.md.
 """
 
-from .config import Scenario, load, names
+from .config import Scenario, load, names, with_formulation
 from .errors import ScenarioError
+from .formulation import KINDS as FORMULATIONS
 from .simulation import StepRecord, Trajectory, simulate
 
-__all__ = ["Scenario", "ScenarioError", "StepRecord", "Trajectory", "load", "names", "simulate"]
+__all__ = [
+    "FORMULATIONS",
+    "Scenario",
+    "ScenarioError",
+    "StepRecord",
+    "Trajectory",
+    "load",
+    "names",
+    "simulate",
+    "with_formulation",
+]

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ScenarioError
+from .formulation import KINDS, FormulationSettings
 from .fuzzy import load_rules
 from .geometry import Circle
 from .kinematics import PlanarArm
@@ -61,6 +62,13 @@ SCHEMA: dict[str, dict[str, str]] = {
         "dexterity_floor": "num",
         "rules": "str",
     },
+    # scenarios/formulation.py (issue 12): how obstacle avoidance is posed
+    "formulation": {
+        "kind": "str",
+        "influence_distance_mm": "num",
+        "safety_distance_mm": "num",
+        "damper_gain_mm_s": "num",
+    },
 }
 OBSTACLE_KEYS = {"centre_mm": "list", "radius_mm": "num"}
 
@@ -102,6 +110,7 @@ class Scenario:
     control: Control
     weighting: WeightingSettings
     source: str  # the file it was loaded from
+    formulation: FormulationSettings = FormulationSettings()
 
     @property
     def steps(self) -> int:
@@ -355,6 +364,7 @@ def load(name_or_path: str | Path) -> Scenario:
         dexterity_floor=floor,
         rules=load_rules(rules_path),
     )
+    formulation = _formulation(path, data.get("formulation", {}))
     name = data.get("name", path.stem)
     return Scenario(
         name=name,
@@ -367,4 +377,43 @@ def load(name_or_path: str | Path) -> Scenario:
         control=control,
         weighting=weighting,
         source=str(path),
+        formulation=formulation,
     )
+
+
+def with_formulation(sc: Scenario, kind: str) -> Scenario:
+    """``sc`` under formulation ``kind`` (its constants kept); the name gains ``@kind``
+    unless the kind is the scenario's own."""
+    import dataclasses
+
+    if kind not in KINDS:
+        raise ScenarioError(Path(sc.source), "formulation.kind", kind, f"one of {list(KINDS)}")
+    if kind == sc.formulation.kind:
+        return sc
+    form = dataclasses.replace(sc.formulation, kind=kind)
+    return dataclasses.replace(sc, name=f"{sc.name}@{kind}", formulation=form)
+
+
+def _formulation(path: Path, table: dict[str, Any]) -> FormulationSettings:
+    """The ``[formulation]`` table (optional; missing keys take FormulationSettings'
+    defaults), checked: a known kind, 0 <= d_s < d_i, xi > 0."""
+    default = FormulationSettings()
+    kind = table.get("kind", default.kind)
+    if kind not in KINDS:
+        raise ScenarioError(path, "formulation.kind", kind, f"one of {list(KINDS)}")
+    mm = 1e-3
+    d_i = float(table.get("influence_distance_mm", default.influence_distance / mm))
+    d_s = float(table.get("safety_distance_mm", default.safety_distance / mm))
+    xi = float(table.get("damper_gain_mm_s", default.damper_gain / mm))
+    if d_s < 0:
+        raise ScenarioError(path, "formulation.safety_distance_mm", d_s, "a value >= 0")
+    if d_s >= d_i:
+        raise ScenarioError(
+            path,
+            "formulation.safety_distance_mm",
+            d_s,
+            f"a value below influence_distance_mm {d_i}",
+        )
+    if xi <= 0:
+        raise ScenarioError(path, "formulation.damper_gain_mm_s", xi, "a value > 0")
+    return FormulationSettings(kind, d_i * mm, d_s * mm, xi * mm)

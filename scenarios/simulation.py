@@ -29,6 +29,7 @@ from solvers import Solution, Solver, StepQP
 from solvers.kkt import bound_violation, equality_residual
 
 from .config import Scenario
+from .formulation import damper_rows
 from .proximity import proximity
 from .step_problem import step_bounds, tracking_rows
 from .weighting import Weighting, weigh
@@ -196,6 +197,10 @@ def _accept(sc: Scenario, qp: StepQP, sol: Solution) -> str:
     eq, bv = equality_residual(qp, sol.u), bound_violation(qp, sol.u)
     if eq > tol or bv > tol:
         return f"residuals too large (equality {eq:.2e}, bounds {bv:.2e} > {tol:.0e})"
+    if qp.has_inequalities:
+        iv = qp.inequality_violation(sol.u)
+        if iv > tol:
+            return f"residuals too large (rows C u <= d violated by {iv:.2e} > {tol:.0e})"
     return ""
 
 
@@ -244,7 +249,15 @@ def simulate(sc: Scenario, solver: Solver) -> Trajectory:
         bounds = step_bounds(q, dq_prev, sc.limits, ctl.dt, ctl.delta)
         prox = proximity(arm, q, sc.obstacles, sc.weighting.d_min, ctl.delta)
         w = weigh(prox, rows.tangential, rows.orthogonal, bounds.lb, bounds.ub, sc.weighting)
-        qp = StepQP(G=w.G, uhat=w.uhat, A=rows.A, b=rows.b, lb=bounds.lb, ub=bounds.ub)
+        form = sc.formulation
+        if form.kind == "fuzzy_weighting":  # the paper's QP, exactly as before the axis
+            qp = StepQP(G=w.G, uhat=w.uhat, A=rows.A, b=rows.b, lb=bounds.lb, ub=bounds.ub)
+        else:
+            G, uhat = (w.G, w.uhat) if form.weighted else (np.ones(arm.n), np.zeros(arm.n))
+            C, d = damper_rows(
+                arm.joint_positions(q), sc.obstacles, form, ctl.dt, ctl.delta, ctl.row_unit
+            )
+            qp = StepQP(G=G, uhat=uhat, A=rows.A, b=rows.b, lb=bounds.lb, ub=bounds.ub, C=C, d=d)
         sol = solver.solve(qp)
         reason = _accept(sc, qp, sol)
         u = fallback_step(qp, ctl.fallback) if reason or sol.u is None else sol.u
