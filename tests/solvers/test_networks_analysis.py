@@ -10,14 +10,17 @@ from hypothesis import strategies as st
 import solvers
 from solvers.networks import multiplier_kernel as K
 from solvers.networks.analysis import kkt_state, linear_modes, multiplier_jacobian, projection_rates
-from solvers.networks.lagrangian import bound_rows
+from solvers.networks.lagrangian import bound_rows, general_rows
 from solvers.problems import feasible_problems, generic_problems, paper_problems
 
 
 def _field(qp, x, c, kb, kg):
     idx, sgn, bnd = bound_rows(qp)
     out = np.empty_like(x)
-    K.field(x, out, qp.G, qp.uhat, qp.A, qp.b, idx, sgn, bnd, c, kb, kg, qp.n, qp.m, idx.size)
+    Cm, dm = general_rows(qp)  # none here: (0, n), (0,)
+    K.field(
+        x, out, qp.G, qp.uhat, qp.A, qp.b, idx, sgn, bnd, Cm, dm, c, kb, kg, qp.n, qp.m, idx.size
+    )
     return out
 
 
