@@ -2,7 +2,9 @@
 
 A scenario file is TOML (see ``scenarios/data/case_i.toml``, every key commented). A file
 may start from another with ``base = "NAME"`` (a shipped name or a path relative to the
-file) and override sections; tables merge key by key, ``obstacles`` is replaced whole.
+file) and override sections; tables merge key by key, ``obstacles`` is replaced whole, and
+so is ``[path]`` when it names another ``kind`` (each kind has its own keys,
+``PATH_KEYS``; the kinds are in ``scenarios/paths.py``).
 Every problem is reported as ``ScenarioError`` naming the file, the key and the value.
 """
 
@@ -19,15 +21,17 @@ from .errors import ScenarioError
 from .fuzzy import load_rules
 from .geometry import Circle
 from .kinematics import PlanarArm
+from .paths import KINDS, ArcPath, LinePath, PolylinePath, sample
+from .paths import Path as DesiredPath
 from .step_problem import Limits
-from .toml_files import read_toml
+from .toml_files import dump_toml, parse_toml, read_toml
 from .weighting import POLICIES, WeightingSettings
 
 DATA_DIR = Path(__file__).with_name("data")
 FALLBACKS = ("least_squares", "brake")  # see scenarios/simulation.py
 
 # Every key a scenario may hold: section -> {key: kind}. kind: "num", "str", "list" (of
-# numbers), "table-list" for obstacles.
+# numbers), "points" (a list of [x, y] pairs), "table-list" for obstacles.
 SCHEMA: dict[str, dict[str, str]] = {
     "": {"name": "str", "description": "str", "base": "str", "obstacles": "table-list"},
     "robot": {
@@ -38,12 +42,18 @@ SCHEMA: dict[str, dict[str, str]] = {
         "max_acceleration_deg_s2": "list",
     },
     "initial": {"q_deg": "list"},
-    "path": {
+    "path": {  # scenarios/paths.py: which keys each kind takes (PATH_KEYS)
         "kind": "str",
         "velocity_mm_s": "list",
         "duration_s": "num",
         "start": "str",
         "start_mm": "list",
+        "centre_mm": "list",
+        "radius_mm": "num",
+        "start_angle_deg": "num",
+        "angular_speed_deg_s": "num",
+        "waypoints_mm": "points",
+        "speed_mm_s": "num",
     },
     "control": {
         "step_s": "num",
@@ -63,18 +73,15 @@ SCHEMA: dict[str, dict[str, str]] = {
     },
 }
 OBSTACLE_KEYS = {"centre_mm": "list", "radius_mm": "num"}
-
-
-@dataclass(frozen=True, eq=False)
-class LinePath:
-    """Desired end-effector path p(t) = start + velocity * t, 0 <= t <= duration (m, s)."""
-
-    start: np.ndarray
-    velocity: np.ndarray
-    duration: float
-
-    def at(self, t: float) -> np.ndarray:
-        return self.start + self.velocity * min(max(t, 0.0), self.duration)
+#: [path] keys each kind takes beyond kind and duration_s ("start" is optional for arc and
+#: polyline: start = "end_effector" derives the arc's radius and start angle, or prepends
+#: the end effector to the way-points)
+PATH_KEYS = {
+    "line": {"velocity_mm_s", "start", "start_mm"},
+    "arc": {"centre_mm", "radius_mm", "start_angle_deg", "angular_speed_deg_s", "start"},
+    "circle": {"centre_mm", "radius_mm", "start_angle_deg", "angular_speed_deg_s", "start"},
+    "polyline": {"waypoints_mm", "speed_mm_s", "start"},
+}
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,11 +104,12 @@ class Scenario:
     arm: PlanarArm
     limits: Limits
     q0: np.ndarray  # rad, (n,)
-    path: LinePath
+    path: DesiredPath
     obstacles: tuple[Circle, ...]
     control: Control
     weighting: WeightingSettings
     source: str  # the file it was loaded from
+    text: str = ""  # the scenario as one self-contained file (``to_text``); loads back to it
 
     @property
     def steps(self) -> int:
@@ -142,7 +150,11 @@ def _read(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
     for key, value in data.items():
         if key == "base":
             continue
-        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+        old = merged.get(key)
+        same_kind = key != "path" or (
+            isinstance(old, dict) and value.get("kind") in (None, old.get("kind"))
+        )
+        if isinstance(value, dict) and isinstance(old, dict) and same_kind:
             merged[key].update(value)
         else:
             merged[key] = value
@@ -182,6 +194,12 @@ def _check_kind(path: Path, key: str, value: Any, kind: str) -> None:
         raise ScenarioError(path, key, value, "a string")
     if kind == "list" and not (isinstance(value, list) and value and all(finite(v) for v in value)):
         raise ScenarioError(path, key, value, "a non-empty list of finite numbers")
+    if kind == "points" and not (
+        isinstance(value, list)
+        and value
+        and all(isinstance(p, list) and len(p) == 2 and all(finite(v) for v in p) for p in value)
+    ):
+        raise ScenarioError(path, key, value, "a non-empty list of [x, y] pairs of finite numbers")
     if kind == "table-list":
         if not isinstance(value, list) or not all(isinstance(o, dict) for o in value):
             raise ScenarioError(path, key, value, "a list of [[obstacles]] tables")
@@ -207,6 +225,87 @@ def _need(path: Path, data: dict[str, Any], section: str, key: str) -> Any:
     return data[section][key]
 
 
+def _path(path: Path, data: dict[str, Any], arm: PlanarArm, q0: np.ndarray) -> DesiredPath:
+    """The [path] table as a ``scenarios.paths`` path (SI units), validated."""
+    mm, deg = 1e-3, math.pi / 180.0
+    kind = _need(path, data, "path", "kind")
+    if kind not in KINDS:
+        raise ScenarioError(path, "path.kind", kind, f"one of {list(KINDS)}")
+    p_data = data["path"]
+    for key, value in p_data.items():
+        if key not in PATH_KEYS[kind] | {"kind", "duration_s"}:
+            raise ScenarioError(
+                path, f"path.{key}", value, f"a key of a {kind} path {sorted(PATH_KEYS[kind])}"
+            )
+
+    def num(key: str, positive: bool = False) -> float:
+        v = float(_need(path, data, "path", key))
+        if positive and v <= 0:
+            raise ScenarioError(path, f"path.{key}", v, "a value > 0")
+        return v
+
+    def pair(key: str) -> np.ndarray:
+        v = np.array(_need(path, data, "path", key), dtype=float)
+        if v.shape != (2,):
+            raise ScenarioError(path, f"path.{key}", p_data[key], "two numbers [x, y]")
+        return v * mm
+
+    def from_end_effector() -> bool:
+        if "start" not in p_data:
+            return False
+        if p_data["start"] != "end_effector":
+            raise ScenarioError(path, "path.start", p_data["start"], '"end_effector"')
+        return True
+
+    duration = num("duration_s", positive=True)
+    ee = arm.forward(q0)
+    if kind == "line":
+        velocity = pair("velocity_mm_s")
+        if not np.any(velocity):
+            raise ScenarioError(path, "path.velocity_mm_s", p_data["velocity_mm_s"], "not both 0")
+        if ("start" in p_data) == ("start_mm" in p_data):
+            raise ScenarioError(
+                path,
+                "path.start",
+                p_data.get("start", p_data.get("start_mm")),
+                'exactly one of start = "end_effector" or start_mm = [x, y]',
+            )
+        return LinePath(ee if from_end_effector() else pair("start_mm"), velocity, duration)
+    if kind in ("arc", "circle"):
+        centre = pair("centre_mm")
+        omega = num("angular_speed_deg_s") * deg
+        if omega == 0:
+            raise ScenarioError(path, "path.angular_speed_deg_s", 0.0, "a value other than 0")
+        explicit = {"radius_mm", "start_angle_deg"} & set(p_data)
+        if from_end_effector():
+            if explicit:
+                key = sorted(explicit)[0]
+                raise ScenarioError(
+                    path, f"path.{key}", p_data[key], 'no value with start = "end_effector"'
+                )
+            r_vec = ee - centre
+            radius, phi0 = float(np.linalg.norm(r_vec)), math.atan2(r_vec[1], r_vec[0])
+            if radius <= 0:
+                raise ScenarioError(
+                    path, "path.centre_mm", p_data["centre_mm"], "a centre away from the start"
+                )
+        else:
+            radius, phi0 = num("radius_mm", positive=True) * mm, num("start_angle_deg") * deg
+        return ArcPath(centre, radius, phi0, omega, duration, kind)
+    pts = np.array(_need(path, data, "path", "waypoints_mm"), dtype=float) * mm
+    if from_end_effector():
+        pts = np.vstack([ee[None, :], pts])
+    if len(pts) < 2:
+        raise ScenarioError(
+            path, "path.waypoints_mm", p_data["waypoints_mm"], "at least 2 points (start included)"
+        )
+    if (np.linalg.norm(np.diff(pts, axis=0), axis=1) <= 0).any():
+        raise ScenarioError(
+            path, "path.waypoints_mm", p_data["waypoints_mm"], "no two consecutive points equal"
+        )
+    return PolylinePath(pts, num("speed_mm_s", positive=True) * mm, duration)
+
+
 def load(name_or_path: str | Path) -> Scenario:
     """Load a shipped scenario by name, or any scenario file by path, validated.
 
@@ -226,7 +325,39 @@ def load(name_or_path: str | Path) -> Scenario:
         For any malformed or out-of-range input, naming the file, the key and the value.
     """
     path = _resolve(name_or_path)
-    data = _read(path)
+    return _build(path, _read(path))
+
+
+def from_text(text: str, source: str | Path = "(text)") -> Scenario:
+    """A scenario from the text of a scenario file (no ``base``), validated like ``load``.
+
+    Parameters
+    ----------
+    text : str
+        TOML text in the scenario-file format (mm, degrees).
+    source : str or Path
+        What error messages and ``Scenario.source`` name as the file.
+
+    Raises
+    ------
+    ScenarioError
+        As ``load``; also for a ``base`` key (a text stands alone).
+    """
+    path = Path(source)
+    data = parse_toml(text, path)
+    _check_keys(path, data)
+    if "base" in data:
+        raise ScenarioError(path, "base", data["base"], "no base in a scenario text")
+    return _build(path, data)
+
+
+def to_text(data: dict[str, Any]) -> str:
+    """The scenario file (TOML, mm and degrees) of merged scenario data, without ``base``."""
+    return dump_toml({k: v for k, v in data.items() if k != "base"})
+
+
+def _build(path: Path, data: dict[str, Any]) -> Scenario:
+    """Validate merged file data (mm, degrees) and convert it to a ``Scenario`` (SI)."""
 
     def vec(section: str, key: str, n: int | None = None, scale: float = 1.0) -> np.ndarray:
         v = np.array(_need(path, data, section, key), dtype=float) * scale
@@ -269,30 +400,6 @@ def load(name_or_path: str | Path) -> Scenario:
             path, "initial.q_deg", data["initial"]["q_deg"], "inside the joint limits"
         )
 
-    kind = _need(path, data, "path", "kind")
-    if kind != "line":
-        raise ScenarioError(path, "path.kind", kind, '"line"')
-    velocity = vec("path", "velocity_mm_s", scale=mm)
-    if velocity.shape[0] != 2 or not np.any(velocity):
-        raise ScenarioError(
-            path, "path.velocity_mm_s", data["path"]["velocity_mm_s"], "two numbers, not both 0"
-        )
-    duration = pos("path", "duration_s")
-    p_data = data["path"]
-    if ("start" in p_data) == ("start_mm" in p_data):
-        raise ScenarioError(
-            path,
-            "path.start",
-            p_data.get("start", p_data.get("start_mm")),
-            'exactly one of start = "end_effector" or start_mm = [x, y]',
-        )
-    if "start" in p_data:
-        if p_data["start"] != "end_effector":
-            raise ScenarioError(path, "path.start", p_data["start"], '"end_effector"')
-        start = arm.forward(q0)
-    else:
-        start = vec("path", "start_mm", 2, mm)
-
     dt = pos("control", "step_s")
     delta = pos("control", "differential_motion_deg") * deg
     accept = pos("control", "accept_tolerance")
@@ -307,11 +414,12 @@ def load(name_or_path: str | Path) -> Scenario:
         pos("control", "max_correction_mm") * mm,
         fallback,
     )
+    line = _path(path, data, arm, q0)
+    duration = line.duration
     if control.steps(duration) < 1:
         raise ScenarioError(path, "control.step_s", dt, f"at most path.duration_s = {duration}")
-    line = LinePath(start, velocity, duration)
     ts = np.linspace(0.0, duration, control.steps(duration) + 1)
-    radii = np.linalg.norm(line.start[None, :] + ts[:, None] * velocity[None, :], axis=1)
+    radii = np.linalg.norm(sample(line, ts), axis=1)
     outside = (radii > arm.reach) | (radii < arm.inner_reach)
     if outside.any():
         t_bad = float(ts[np.argmax(outside)])
@@ -347,6 +455,8 @@ def load(name_or_path: str | Path) -> Scenario:
     rules_path = DATA_DIR / f"fuzzy_{rules_name}.toml"
     if not rules_path.exists():
         rules_path = _resolve(rules_name, path.parent)
+        # the scenario's own text stands alone: name the rules file by its absolute path
+        data = {**data, "weighting": {**data["weighting"], "rules": str(rules_path.resolve())}}
     weighting = WeightingSettings(
         policy=policy,
         d_min=pos("weighting", "d_min_mm") * mm,
@@ -367,4 +477,5 @@ def load(name_or_path: str | Path) -> Scenario:
         control=control,
         weighting=weighting,
         source=str(path),
+        text=to_text(data),
     )

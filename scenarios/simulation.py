@@ -240,7 +240,7 @@ def simulate(sc: Scenario, solver: Solver) -> Trajectory:
         t = k * ctl.dt
         ee = arm.forward(q)
         v_d = desired_displacement(sc, t, ee)
-        rows = tracking_rows(arm, q, v_d, ctl.delta, sc.path.velocity, ctl.row_unit)
+        rows = tracking_rows(arm, q, v_d, ctl.delta, sc.path.tangent(t), ctl.row_unit)
         bounds = step_bounds(q, dq_prev, sc.limits, ctl.dt, ctl.delta)
         prox = proximity(arm, q, sc.obstacles, sc.weighting.d_min, ctl.delta)
         w = weigh(prox, rows.tangential, rows.orthogonal, bounds.lb, bounds.ub, sc.weighting)
