@@ -1,19 +1,25 @@
 """``reference``: the exact answer every other solver is measured against.
 
-For n <= ``enumerate_up_to`` (default 8) it enumerates every active set (each variable
+For n <= ``enumerate_up_to`` (default 5) it enumerates every active set (each variable
 free, at its lower bound or at its upper bound: 3^n sets), solves the equality-constrained
 QP on the free variables in closed form, and keeps the feasible candidate of least cost.
 The cost is strictly convex (G > 0), so the optimum is unique and is the solution of its
 own active set: the enumeration is exact up to floating point, and proves infeasibility
 when no candidate is feasible. Beyond that size it takes the active set from a quadprog
 solve (Goldfarb-Idnani, a dual active-set method), re-solves on it exactly and accepts it
-only if the KKT conditions hold to ``kkt_tol``; otherwise it reports an error.
+only if the KKT conditions hold to ``kkt_tol``; otherwise, up to ``enumerate_fallback_up_to``
+(default 8) joints it enumerates after all, beyond it reports an error.
+
+Why 5: measured per QP on this project's 2-core machine (2 rows, random bounds), the
+enumeration takes about 0.7 ms at n = 3, 1.5 ms at 5, 13 ms at 7 and 60 ms at 8; the
+verified active set 0.2-1 ms at any n up to 20 (``enumerate_up_to`` is a setting).
 """
 
 from __future__ import annotations
 
 import itertools
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -111,13 +117,13 @@ class ReferenceSolver(Solver):
     family = "exact"
     packages = ("numpy",)
     how = (
-        "no state: active-set enumeration (3^n sets) for n <= 8, else quadprog's active set "
-        "re-solved exactly and KKT-verified"
+        "no state: active-set enumeration (3^n sets) for n <= 5, else quadprog's active set "
+        "re-solved exactly and KKT-verified (enumeration after all if that fails, n <= 8)"
     )
 
     def _solve(self, qp: StepQP) -> Solution:
-        enumerate_up_to = int(self.settings.get("enumerate_up_to", 8))
-        kkt_tol = float(self.settings.get("kkt_tol", 1e-9))
+        enumerate_up_to = int(self.settings.get("enumerate_up_to", 5))
+        fallback_up_to = int(self.settings.get("enumerate_fallback_up_to", 8))
         feas_tol = 1e-10 * _scale(qp)
         t0 = clock()
         if qp.n <= enumerate_up_to:
@@ -131,13 +137,19 @@ class ReferenceSolver(Solver):
             if u is None:
                 return Solution(info.pop("status"), solve_time=elapsed, info=info)
         res = residuals(qp, u, active_tol=max(feas_tol, 1e-12))
+        if info["method"] != "enumeration" and qp.n <= fallback_up_to and not self._kkt_ok(qp, res):
+            u, info = enumerate_active_sets(qp, feas_tol)
+            info["verified_failed"] = True
+            elapsed = clock() - t0
+            if u is None:
+                return Solution(Status.INFEASIBLE, solve_time=elapsed, info=info)
+            res = residuals(qp, u, active_tol=max(feas_tol, 1e-12))
         info["kkt"] = {
             "equality": res.equality,
             "bound": res.bound,
             "stationarity": res.stationarity,
         }
-        scale = _scale(qp) * max(1.0, float(np.max(qp.G)))
-        if res.primal > kkt_tol * _scale(qp) or res.stationarity > kkt_tol * scale:
+        if not self._kkt_ok(qp, res):
             info["reason"] = "KKT check failed"
             return Solution(Status.ERROR, solve_time=elapsed, info=info)
         return Solution(
@@ -147,6 +159,12 @@ class ReferenceSolver(Solver):
             iterations=info.get("active_sets_tried"),
             info=info,
         )
+
+    def _kkt_ok(self, qp: StepQP, res: Any) -> bool:
+        """The KKT conditions hold to ``kkt_tol`` (relative to the problem's scale)."""
+        kkt_tol = float(self.settings.get("kkt_tol", 1e-9))
+        scale = _scale(qp) * max(1.0, float(np.max(qp.G)))
+        return bool(res.primal <= kkt_tol * _scale(qp) and res.stationarity <= kkt_tol * scale)
 
     def _verified(self, qp: StepQP, feas_tol: float) -> tuple[np.ndarray | None, dict]:
         import quadprog  # dense dual active-set, exact up to rounding on small problems

@@ -127,9 +127,29 @@ def test_beyond_enumeration_it_verifies_quadprog():
     sol = solvers.solve(qp, "reference")
     assert sol.ok and sol.info["method"] == "quadprog+kkt"
     small = solvers.solve(dict(feasible_problems(0))["n7_active"], "reference", enumerate_up_to=4)
-    exact = solvers.solve(dict(feasible_problems(0))["n7_active"], "reference")
+    exact = solvers.solve(dict(feasible_problems(0))["n7_active"], "reference", enumerate_up_to=8)
     assert small.info["method"] == "quadprog+kkt" and exact.info["method"] == "enumeration"
     np.testing.assert_allclose(small.u, exact.u, atol=1e-10)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_verified_active_set_equals_the_enumeration_at_n6_n7(seed):
+    # the default switches from enumeration to the verified active set above n = 5
+    rng = np.random.default_rng(seed)
+    qp = _random_qp(rng, 6 + seed % 2, 2, uhat_scale=5.0)
+    verified = solvers.solve(qp, "reference")
+    exact = solvers.solve(qp, "reference", enumerate_up_to=8)
+    assert verified.info["method"] == "quadprog+kkt" and exact.info["method"] == "enumeration"
+    assert verified.status == exact.status
+    if exact.ok:
+        np.testing.assert_allclose(verified.u, exact.u, atol=1e-9)
+
+
+def test_a_failed_verification_falls_back_to_the_enumeration_up_to_n8():
+    qp = dict(feasible_problems(0))["n7_active"]
+    forced = solvers.solve(qp, "reference", kkt_tol=-1.0)  # no answer can pass: it must say so
+    assert forced.status is solvers.Status.ERROR and forced.u is None
+    assert forced.info.get("verified_failed") is True
 
 
 @st.composite
