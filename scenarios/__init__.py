@@ -4,12 +4,30 @@
     sc = scenarios.load("case_i")                     # or a path to a .toml file
     traj = scenarios.simulate(sc, solvers.make("reference"))
     traj.frame(); traj.summary(); traj.qps
+    sc = scenarios.generate("random", seed=3)          # a family (scenarios.families())
+    open("s.toml", "w").write(sc.text)                 # loads back to the same scenario
 
 Units inside: m, rad, s. Files use mm and degrees. See docs/MODEL.md.
 """
 
-from .config import Scenario, load, names
+from .config import Scenario, from_text, load, names
 from .errors import ScenarioError
+from .families import families, load_family
+from .generate import Generated, generate, generation
 from .simulation import StepRecord, Trajectory, simulate
 
-__all__ = ["Scenario", "ScenarioError", "StepRecord", "Trajectory", "load", "names", "simulate"]
+__all__ = [
+    "Generated",
+    "Scenario",
+    "ScenarioError",
+    "StepRecord",
+    "Trajectory",
+    "families",
+    "from_text",
+    "generate",
+    "generation",
+    "load",
+    "load_family",
+    "names",
+    "simulate",
+]
