@@ -1,4 +1,4 @@
-"""Command line: ``python -m bench {list,run,report,compare,overhead,work-precision}``.
+"""Command line: ``python -m bench {list,run,scenario,report,compare,overhead,work-precision}``.
 
 Bad input (unknown names, an unwritable --out, malformed options) gives one line
 ``error: ...`` naming what is wrong and what is valid, exit code 2, no traceback.
@@ -137,6 +137,30 @@ def build_parser() -> argparse.ArgumentParser:
         help="seed for random and numpy.random in each worker (default 0)",
     )
     r.add_argument("--quiet", action="store_true", help="no progress bar: one log line per job")
+    r.add_argument(
+        "--family",
+        default=None,
+        metavar="F",
+        help="run scenarios generated from family F (scenarios/data/families/F.toml or a path); "
+        "without --suite, the scale suite's solvers, profiles and modes",
+    )
+    r.add_argument(
+        "--seeds",
+        default=None,
+        metavar="0-49",
+        help="seeds of --family (ranges, commas; default 0)",
+    )
+    r.add_argument(
+        "--n", default=None, metavar="3,7,20", help="joint counts of --family (default: drawn)"
+    )
+
+    g = sub.add_parser(
+        "scenario", help="write the scenario file of a family and seed (loads back to it)"
+    )
+    g.add_argument("--family", required=True, metavar="F", help="family name or file")
+    g.add_argument("--seed", type=int, required=True, help="seed (>= 0)")
+    g.add_argument("--n", type=int, default=None, help="number of joints (default: drawn)")
+    g.add_argument("--out", type=Path, required=True, help="scenario file to write (.toml)")
 
     rep = sub.add_parser("report", help="write the Markdown report of a results folder")
     rep.add_argument("results_dir", type=Path)
@@ -200,14 +224,22 @@ def cmd_list() -> int:
 # ---------------------------------------------------------------- run
 
 
-def _load_scenarios(names: list[str], api: Any) -> tuple[list[str], dict[str, Any]]:
-    """Resolve --scenario values (shipped names or files) to loaded scenarios."""
+def _load_scenarios(
+    names: list[str], api: Any, results_dir: Path | None = None
+) -> tuple[list[str], dict[str, Any]]:
+    """Resolve --scenario values (shipped names or files) to loaded scenarios; on resume a
+    name may also be a scenario file the results folder kept (``storage.scenario_file``)."""
+    from .storage import scenario_file
+
     shipped = list(api.names())
     loaded: dict[str, Any] = {}
     keys: list[str] = []
     for value in names:
+        kept = scenario_file(results_dir, value) if results_dir is not None else None
         if value in shipped:
             sc = api.load(value)
+        elif kept is not None and kept.is_file():
+            sc = api.load(kept)
         elif Path(value).is_file():
             try:
                 sc = api.load(value)
@@ -242,7 +274,17 @@ def cmd_run(
         import scenarios as api  # noqa: N813 - the scenarios package is the default API
 
     selection_given = any(
-        v is not None for v in (args.suite, args.scenario, args.solver, args.profile, args.mode)
+        v is not None
+        for v in (
+            args.suite,
+            args.scenario,
+            args.solver,
+            args.profile,
+            args.mode,
+            args.family,
+            args.seeds,
+            args.n,
+        )
     )
     if args.resume and args.out is None:
         raise UsageError("--resume needs --out DIR (the results folder to finish)")
@@ -258,15 +300,21 @@ def cmd_run(
     if stored is not None and not selection_given:
         suite = stored["suite"]
         jobs = [Job.from_id(j) for j in stored["jobs"]]
-        scen_names = list(dict.fromkeys(j.scenario for j in jobs))
+        # generated scenarios come back from the files the results folder kept
+        keys, loaded = _load_scenarios(list(dict.fromkeys(j.scenario for j in jobs)), api, args.out)
     else:
-        suite = args.suite or "paper"
+        # a family without a suite takes the scale suite's lists (every solver, mid, both)
+        suite = args.suite or ("scale" if args.family else "paper")
         try:
             s = get_suite(suite)
         except SelectionError as exc:
             raise UsageError(str(exc)) from None
-        scen_names = split_values(args.scenario) or list(s.scenarios)
-    keys, loaded = _load_scenarios(scen_names, api)
+        family = args.family or (None if args.scenario else s.family)
+        if family is not None:
+            keys, loaded = _generate_scenarios(api, family, s, args.seeds, args.n)
+        else:
+            scen_names = split_values(args.scenario) or list(s.scenarios)
+            keys, loaded = _load_scenarios(scen_names, api, args.out if args.resume else None)
     if not (args.resume and not selection_given):
         try:
             jobs = resolve(suite, keys, args.solver, args.profile, args.mode, valid_scenarios=keys)
@@ -312,6 +360,56 @@ def cmd_run(
         print(f"  {outcome:9s} {job_id}: {msg}", file=sys.stderr)
     print(str(result.out_dir))
     return 130 if result.interrupted else 0
+
+
+def _generate_scenarios(
+    api: Any, family: str, suite: Any, seeds: str | None, ns: str | None
+) -> tuple[list[str], dict[str, Any]]:
+    """The scenarios of ``family`` for --seeds and --n (else the suite's, if it is the
+    suite's family; else seed 0 and the family's own n)."""
+    from .suites import parse_ints
+
+    own = suite.family == family
+    try:
+        seed_list = parse_ints(seeds) if seeds else (suite.seeds if own else (0,))
+        n_list = parse_ints(ns, "--n") if ns else (suite.n if own else ())
+    except SelectionError as exc:
+        raise UsageError(str(exc)) from None
+    if any(n < 2 for n in n_list):
+        raise UsageError(f"--n {ns}: every number of joints must be >= 2")
+    loaded: dict[str, Any] = {}
+    for n in n_list or (None,):
+        for seed in seed_list:
+            try:
+                sc = api.generate(family, seed, **({} if n is None else {"n": n}))
+            except ValueError as exc:
+                raise UsageError(f"--family {family}: {exc}") from None
+            loaded[sc.name] = sc
+    return list(loaded), loaded
+
+
+def cmd_scenario(args: argparse.Namespace, api: Any = None) -> int:
+    """Write the scenario file of ``--family`` and ``--seed`` (and ``--n``) to ``--out``."""
+    if api is None:
+        import scenarios as api  # noqa: N813 - the scenarios package is the default API
+    try:
+        g = api.generation(args.family, args.seed, **({} if args.n is None else {"n": args.n}))
+    except ValueError as exc:
+        raise UsageError(f"--family {args.family}: {exc}") from None
+    try:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(g.scenario.text)
+    except OSError as exc:
+        raise UsageError(f"--out {args.out}: not writable ({exc.strerror or exc})") from None
+    rejected = ", ".join(f"{k} {v}" for k, v in sorted(g.rejected.items())) or "none"
+    print(
+        f"{g.scenario.name}: n = {g.scenario.arm.n}, {g.scenario.path.kind} path, "
+        f"{len(g.scenario.obstacles)} obstacles, {g.scenario.steps} steps; candidate "
+        f"{g.candidate} (rejected: {rejected})",
+        file=sys.stderr,
+    )
+    print(str(args.out))
+    return 0
 
 
 def _summary_line(result: Any) -> str:
@@ -370,6 +468,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return cmd_list()
         if args.command == "run":
             return cmd_run(args, argv)
+        if args.command == "scenario":
+            return cmd_scenario(args)
         if args.command == "report":
             return cmd_report(args)
         if args.command == "compare":

@@ -20,6 +20,7 @@ ledger rows ``timing = false`` (accuracy only).
 
 from __future__ import annotations
 
+import dataclasses
 import gc
 import multiprocessing as mp
 import multiprocessing.connection as mpc
@@ -40,7 +41,7 @@ from solvers import Solution, Status, StepQP
 from . import meta, storage, worker
 from .errors import RunError
 from .rows import job_row, problem_rows, run_row, trajectory_frame
-from .suites import Job
+from .suites import REPRODUCER_MAX_PATH_ERROR, Job
 
 TIMING_NOTES = [
     "solve and set-up times are the adapters' own (Solution.solve_time / setup_time), measured "
@@ -367,6 +368,47 @@ class Runner:
         )
         storage.write_json_atomic(m, self.out / "meta.json")
 
+    # -- scenario files and reproducers
+    def _keep_scenario_files(self) -> None:
+        """Write every scenario's own file into the results folder (``scenarios/``); a
+        generated one (no file of its own) is then known by that file in meta.json, so the
+        run can be replayed, shared and resumed."""
+        for name, sc in list(self.scenarios.items()):
+            text = getattr(sc, "text", None)
+            if not text:
+                continue
+            path = storage.scenario_file(self.out, name)
+            if not path.is_file():
+                storage.write_text_atomic(text, path)
+            source = getattr(sc, "source", None)
+            if source is not None and not Path(str(source)).is_file():
+                self.scenarios[name] = dataclasses.replace(sc, source=str(path))
+
+    def _write_reproducer(self, job: Job, outcome: str, payload: worker.JobResult | None) -> None:
+        """A closed-loop job that failed, collided, fell back or ended off its path
+        (``suites.REPRODUCER_MAX_PATH_ERROR``) writes its scenario file as a reproducer."""
+        text = getattr(self.scenarios.get(job.scenario), "text", None)
+        if job.mode != "closed_loop" or not text:
+            return
+        why = [] if outcome == "done" else [f"job {outcome}"]
+        runs = payload.runs if payload is not None else None
+        if runs is not None and len(runs):
+            r = runs.iloc[0]
+            if r["collisions"]:
+                why.append(f"{int(r['collisions'])} steps in collision")
+            if r["fallbacks"]:
+                why.append(f"{int(r['fallbacks'])} fallback steps")
+            if r["max_path_error"] > REPRODUCER_MAX_PATH_ERROR:
+                why.append(f"path error up to {r['max_path_error'] * 1e3:.3g} mm")
+        if not why:
+            return
+        header = (
+            f"# reproducer of {job.job_id}: {'; '.join(why)}\n"
+            f"# replay: python -m bench run --scenario THIS_FILE --solver {job.solver} "
+            f"--profile {job.profile} --mode closed_loop --out DIR\n"
+        )
+        storage.write_text_atomic(header + text, storage.reproducer_file(self.out, job.job_id))
+
     # -- sequences
     def _sequence(self, name: str) -> worker.QPSequence:
         if name not in self.sequences:
@@ -481,6 +523,7 @@ class Runner:
                     storage.write_part(self.out, name, key, df)
         else:
             storage.drop_parts(self.out, job.job_id)
+        self._write_reproducer(job, outcome, payload)
         ledger.add(
             job_row(
                 job,
@@ -529,6 +572,7 @@ class Runner:
         """
         t0 = time.monotonic()
         prepare_out_dir(self.out, self.resume)
+        self._keep_scenario_files()
         m = self._write_meta_start()
         ledger = storage.Ledger(self.out)
         done = ledger.done_ids()

@@ -135,6 +135,29 @@ def part_path(results_dir: Path | str, name: str, key: str) -> Path:
     return Path(results_dir) / f"{name}.parquet" / part_name(key)
 
 
+#: folders of a results folder holding scenario files (TOML): every scenario the run ran
+#: (generated ones included, so a run can be replayed and resumed), and the reproducers of
+#: closed-loop jobs that collided, fell back, stopped short or failed
+SCENARIO_FILES = "scenarios"
+REPRODUCERS = "reproducers"
+
+
+def scenario_file(results_dir: Path | str, scenario: str) -> Path:
+    """Where a results folder keeps the file of ``scenario``."""
+    return Path(results_dir) / SCENARIO_FILES / part_name(scenario).replace(".parquet", ".toml")
+
+
+def reproducer_file(results_dir: Path | str, job_id: str) -> Path:
+    """Where a results folder keeps the reproducer of closed-loop job ``job_id``."""
+    return Path(results_dir) / REPRODUCERS / part_name(job_id).replace(".parquet", ".toml")
+
+
+def write_text_atomic(text: str, path: Path) -> None:
+    """Write ``text`` to ``path`` atomically (parents created)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    _write_atomic(path, "w", lambda fh: fh.write(text))
+
+
 def source_key(scenario: str) -> str:
     """Part key of the replay source of ``scenario``: the reference's closed loop whose QPs
     every solver replays (its problems, trajectories and runs parts)."""

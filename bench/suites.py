@@ -1,14 +1,17 @@
-"""Named suites (data) and the resolution of a selection into the list of jobs.
+"""Named suites (data: ``bench/suites.toml``) and the resolution of a selection into jobs.
 
 One job = (scenario, solver, profile, mode). A suite gives the default lists; options on
 the command line replace any of them. ``ALL`` means every available solver (or every
-profile) at the time the suite is resolved.
+profile) at the time the suite is resolved. A suite with a ``family`` runs the scenarios
+``scenarios.generate(family, seed, n=n)`` for its seeds and joint counts.
 """
 
 from __future__ import annotations
 
+import tomllib
 from dataclasses import dataclass
-from typing import Iterable, Sequence
+from pathlib import Path
+from typing import Any, Iterable, Sequence
 
 import solvers
 
@@ -17,11 +20,15 @@ from .errors import SelectionError
 __all__ = [
     "ALL",
     "MODES",
+    "REPRODUCER_MAX_PATH_ERROR",
     "SUITES",
+    "SUITES_FILE",
     "Job",
     "SelectionError",
     "Suite",
     "get_suite",
+    "load_suites",
+    "parse_ints",
     "resolve",
     "resolve_profiles",
     "resolve_solvers",
@@ -30,6 +37,7 @@ __all__ = [
 
 ALL = "all"
 MODES = ("replay", "closed_loop")
+SUITES_FILE = Path(__file__).with_name("suites.toml")
 
 
 @dataclass(frozen=True)
@@ -44,30 +52,110 @@ class Suite:
     #: for a tuple of solvers: take those available and skip the rest (a smoke suite
     #: should run on a machine without every library); a user's explicit list never skips.
     skip_unavailable: bool = False
+    family: str | None = None  # scenarios generated from this family ...
+    seeds: tuple[int, ...] = ()  # ... for these seeds ...
+    n: tuple[int, ...] = ()  # ... and joint counts (empty: the family draws n)
 
 
-SUITES: dict[str, Suite] = {
-    "paper": Suite(
-        name="paper",
-        description="the paper's two cases with and without obstacle; every available solver; "
-        "profile mid; both modes",
-        scenarios=("case_i", "case_i_free", "case_ii", "case_ii_free"),
-        solvers=ALL,
-        profiles=("mid",),
-        modes=MODES,
-        repeats=5,
-    ),
-    "quick": Suite(
-        name="quick",
-        description="smoke test: case_i, a handful of solvers, profile mid, both modes, one repeat",
-        scenarios=("case_i",),
-        solvers=("reference", "osqp", "qpsolvers-daqp", "casadi-qrqp", "projection-network"),
-        profiles=("mid",),
-        modes=MODES,
-        repeats=1,
-        skip_unavailable=True,
-    ),
+def parse_ints(text: str, what: str = "--seeds") -> tuple[int, ...]:
+    """``"0-4,7"`` -> (0, 1, 2, 3, 4, 7): comma-separated integers >= 0 and ranges a-b."""
+    out: list[int] = []
+    for part in (p.strip() for p in str(text).split(",")):
+        lo, sep, hi = part.partition("-")
+        try:
+            a, b = int(lo), int(hi) if sep else int(lo)
+        except ValueError:
+            raise SelectionError(
+                f"{what} {text!r}: expected integers and ranges like 0-49, comma-separated"
+            ) from None
+        if a < 0 or b < a:
+            raise SelectionError(
+                f"{what} {text!r}: {part!r} is not a range low-high of integers >= 0"
+            )
+        out.extend(range(a, b + 1))
+    return tuple(dict.fromkeys(out))
+
+
+_SUITE_KEYS: dict[str, type | tuple[type, ...]] = {
+    "description": str,
+    "scenarios": list,
+    "solvers": (list, str),
+    "profiles": (list, str),
+    "modes": list,
+    "repeats": int,
+    "skip_unavailable": bool,
+    "family": str,
+    "seeds": (list, str),
+    "n": list,
 }
+
+
+def load_suites(path: Path = SUITES_FILE) -> tuple[dict[str, Suite], float]:
+    """The suites of ``path`` and the reproducers' path-error threshold (m).
+
+    Raises ``SelectionError`` naming the file, the key and the value.
+    """
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise SelectionError(f"{path}: unreadable suites file ({exc})") from None
+
+    def bad(key: str, value: Any, expected: str) -> SelectionError:
+        return SelectionError(f"{path}: {key} = {value!r}: expected {expected}")
+
+    threshold = data.get("reproducers", {}).get("max_path_error_mm")
+    if not isinstance(threshold, (int, float)) or isinstance(threshold, bool) or threshold <= 0:
+        raise bad("reproducers.max_path_error_mm", threshold, "a number > 0")
+    out: dict[str, Suite] = {}
+    for name, t in data.get("suites", {}).items():
+        for key, value in t.items():
+            kind = _SUITE_KEYS.get(key)
+            if kind is None:
+                raise bad(f"suites.{name}.{key}", value, f"one of {sorted(_SUITE_KEYS)}")
+            if not isinstance(value, kind) or (isinstance(value, bool) and kind is int):
+                raise bad(f"suites.{name}.{key}", value, f"a {kind}")
+        for key in ("description", "solvers", "profiles", "modes", "repeats"):
+            if key not in t:
+                raise bad(f"suites.{name}.{key}", "missing", "a value")
+        if ("family" in t) == ("scenarios" in t):
+            raise bad(f"suites.{name}", sorted(t), "exactly one of scenarios or family")
+        bad_modes = [m for m in t["modes"] if m not in MODES]
+        if bad_modes or t["repeats"] < 1:
+            key, val = ("modes", t["modes"]) if bad_modes else ("repeats", t["repeats"])
+            raise bad(f"suites.{name}.{key}", val, f"modes in {list(MODES)}, repeats >= 1")
+        seeds_value = t.get("seeds", [0])
+        try:
+            seeds = (
+                parse_ints(seeds_value, f"{path}: suites.{name}.seeds")
+                if isinstance(seeds_value, str)
+                else tuple(int(x) for x in seeds_value)
+            )
+        except (TypeError, ValueError):
+            raise bad(f"suites.{name}.seeds", seeds_value, "integers >= 0") from None
+        ns = tuple(t.get("n", []))
+        if any(not isinstance(x, int) or x < 2 for x in ns) or any(x < 0 for x in seeds):
+            raise bad(f"suites.{name}", {"n": ns, "seeds": seeds}, "n >= 2 and seeds >= 0")
+
+        def names(v: list[str] | str) -> tuple[str, ...] | str:
+            return ALL if v == ALL else tuple(v)
+
+        out[name] = Suite(
+            name=name,
+            description=t["description"],
+            scenarios=tuple(t.get("scenarios", ())),
+            solvers=names(t["solvers"]),
+            profiles=names(t["profiles"]),
+            modes=tuple(t["modes"]),
+            repeats=t["repeats"],
+            skip_unavailable=t.get("skip_unavailable", False),
+            family=t.get("family"),
+            seeds=seeds if "family" in t else (),
+            n=ns,
+        )
+    return out, float(threshold) * 1e-3
+
+
+SUITES, REPRODUCER_MAX_PATH_ERROR = load_suites()
 
 
 @dataclass(frozen=True, order=True)

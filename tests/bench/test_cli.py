@@ -29,7 +29,17 @@ def run_cli(capsys, *argv):
         ),
         (["run", "--solver", "nosuch"], "unknown solver 'nosuch'; valid: "),
         (["run", "--profile", "ultra"], "unknown profile 'ultra'; valid: default, high, low, mid"),
-        (["run", "--suite", "nope"], "invalid choice: 'nope' (choose from 'paper', 'quick')"),
+        (
+            ["run", "--suite", "nope"],
+            "invalid choice: 'nope' (choose from 'paper', 'quick', 'scale'",
+        ),
+        (["run", "--family", "random", "--seeds", "3-1"], "'3-1' is not a range"),
+        (["run", "--family", "random", "--n", "1"], "every number of joints must be >= 2"),
+        (["run", "--family", "nope"], "expected a family (random, scale"),
+        (
+            ["scenario", "--family", "random", "--seed", "0", "--n", "1", "--out", "x.toml"],
+            "arm.n = 1",
+        ),
         (
             ["run", "--mode", "open_loop"],
             "invalid choice: 'open_loop' (choose from 'replay', 'closed_loop')",

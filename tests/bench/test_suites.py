@@ -75,3 +75,27 @@ def test_job_id_roundtrip():
     j = Job("case_i", "closed_loop", "mid", "qpsolvers-daqp")
     assert j.job_id == "case_i/qpsolvers-daqp/mid/closed_loop"
     assert Job.from_id(j.job_id) == j
+
+
+def test_scale_and_random_suites_are_data():
+    scale, rnd = suites.SUITES["scale"], suites.SUITES["random"]
+    assert (
+        scale.family == "scale" and scale.n == (3, 4, 5, 7, 10, 15, 20) and scale.solvers == "all"
+    )
+    assert set(scale.modes) == set(suites.MODES) and len(scale.seeds) >= 2
+    assert rnd.family == "random" and rnd.seeds == tuple(range(50))
+
+
+def test_parse_ints_ranges_and_lists():
+    assert suites.parse_ints("0-3,7,2") == (0, 1, 2, 3, 7)
+    for bad in ("3-1", "a", "-2", ""):
+        with pytest.raises(SelectionError):
+            suites.parse_ints(bad)
+
+
+def test_a_bad_suites_file_names_file_key_value(tmp_path):
+    text = suites.SUITES_FILE.read_text().replace("repeats = 5", "repeats = 0", 1)
+    f = tmp_path / "suites.toml"
+    f.write_text(text)
+    with pytest.raises(SelectionError, match=r"suites.toml: suites.paper.repeats = 0"):
+        suites.load_suites(f)
