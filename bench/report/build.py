@@ -23,6 +23,7 @@ from .. import metrics
 from ..errors import ReportError
 from ..results import NETWORKS, Results, pooled, read_results
 from . import claims as claims_mod
+from . import families as report_families
 from . import figures, tables
 from .animation import write_gif
 from .document import Block, Bullets, Figure, Heading, Para, Table, to_html, to_markdown
@@ -457,9 +458,11 @@ def write_report(
     )
     w.environment()
     w.overall()
+    generated = report_families.write(w)  # generated scenarios: per family, not per case
     w.claims(Path(claims_file) if claims_file is not None else claims_mod.CLAIMS_FILE)
     for base, names in res.case_groups():
-        w.case(base, names)
+        if not generated & set(names):
+            w.case(base, names)
     w.distributions(wp, wp_path)
 
     md_path.write_text(to_markdown(w.blocks))

@@ -39,3 +39,19 @@ def test_family_run_keeps_scenario_files_and_writes_reproducers(capsys, tmp_path
     # resume finds the generated scenario again in the folder's own file
     assert cli.main(["run", "--resume", "--out", str(out), "--quiet"]) == 0
     assert "already done" in capsys.readouterr().err
+
+
+def test_report_of_a_family_run_has_the_families_section(tmp_path):
+    from bench.report import write_report
+
+    out = tmp_path / "res"
+    argv = [
+        "run", "--family", "random", "--seeds", "0", "--n", "2,3", "--solver", "reference",
+        "--quiet", "--out", str(out),
+    ]  # fmt: skip
+    assert cli.main(argv) == 0
+    md = write_report(out, tmp_path / "rep", animate=False).read_text()
+    assert "## Scenario families" in md
+    assert "| `reference` |" in md and "n = 2" in md and "n = 3" in md
+    assert (tmp_path / "rep" / "figures" / "family_random_vs_n.png").is_file()
+    assert "Difficulty axis" in md
