@@ -278,7 +278,11 @@ def _difficulty(w: Any, res: Results, info: pd.DataFrame) -> None:
         return
     margin = src.set_index("scenario")["min_clearance"]
     cl = cl.assign(margin=cl["scenario"].map(margin))
-    cl["bin"] = pd.cut(cl["margin"] * 1e3, [-1e9, 0, 10, 20, 40, 1e9])
+    cl["bin"] = pd.cut(
+        cl["margin"] * 1e3,
+        [-np.inf, 0, 10, 20, 40, np.inf],
+        labels=["below 0", "0 to 10", "10 to 20", "20 to 40", "above 40"],
+    )
     rows = [
         [
             str(b),
