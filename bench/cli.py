@@ -61,7 +61,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
 
     sub.add_parser(
-        "list", help="shipped scenarios, solvers (available and not, with why), profiles, suites"
+        "list",
+        help="shipped scenarios, families, solvers (available and not, with why), profiles, suites",
     )
 
     r = sub.add_parser("run", help="run a suite (or a selection) into a results folder")
@@ -205,6 +206,9 @@ def cmd_list() -> int:
     print("scenarios:")
     for name in scenarios.names():
         print(f"  {name}")
+    print("families (python -m bench scenario / run --family):")
+    for name in scenarios.families():
+        print(f"  {name:8s} {scenarios.load_family(name).description}")
     print("solvers available:")
     for name in solvers.available():
         print(f"  {name:28s} {solvers.solver_class(name).how}")

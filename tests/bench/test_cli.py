@@ -97,6 +97,9 @@ def test_list_names_everything(capsys):
         *solvers.profiles(),
         "paper",
         "quick",
+        "scale",
+        "random",
+        "families (",
     ]:
         assert name in out
     assert "solvers unavailable:" in out
