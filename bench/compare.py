@@ -172,6 +172,7 @@ def _replay_rows(a: Results, b: Results, th: Thresholds, regs: list[Regression])
             ("max_err_u", "max error"),
             ("max_eq_residual", "max eq residual"),
             ("max_bound_violation", "max bound violation"),
+            ("max_ineq_violation", "max row violation"),
         ):
             va, vb = float(r[f"{col}_a"]), float(r[f"{col}_b"])
             if (

@@ -53,9 +53,11 @@ class StepErrors:
     eq_residual: float  # max |A u - b|
     bound_violation: float  # max violation of lb <= u <= ub
     stationarity: float  # solvers.kkt stationarity residual (cost-gradient units)
+    ineq_violation: float = 0.0  # max violation of C u <= d (units of C u; 0 without rows)
+    complementarity: float = 0.0  # max nu_j (d_j - C_j u), solvers.kkt (0 without rows)
 
 
-_NAN_ERRORS = StepErrors(math.nan, math.nan, math.nan, math.nan, math.nan)
+_NAN_ERRORS = StepErrors(math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan)
 
 
 def step_errors(qp: StepQP, u: np.ndarray | None, u_ref: np.ndarray | None) -> StepErrors:
@@ -71,12 +73,21 @@ def step_errors(qp: StepQP, u: np.ndarray | None, u_ref: np.ndarray | None) -> S
         err_u = float(np.max(np.abs(u - u_ref)))
         f_ref = qp.objective(u_ref)
         obj_gap = abs(qp.objective(u) - f_ref) / max(1.0, abs(f_ref))
-    return StepErrors(err_u, float(obj_gap), res.equality, res.bound, res.stationarity)
+    return StepErrors(
+        err_u,
+        float(obj_gap),
+        res.equality,
+        res.bound,
+        res.stationarity,
+        res.inequality,
+        res.complementarity,
+    )
 
 
 def passed(has_solution: bool, errors: StepErrors, tolerance: float) -> bool:
     """A step passes when the solver returned a vector whose error against the reference
-    and whose equality and bound residuals are all within ``tolerance`` (absolute).
+    and whose equality, bound and inequality-row (``C u <= d``) residuals are all within
+    ``tolerance`` (absolute; a row violation counts like a bound violation).
 
     Without a reference (NaN ``err_u``) nothing can pass: NaN comparisons are false.
     """
@@ -86,6 +97,7 @@ def passed(has_solution: bool, errors: StepErrors, tolerance: float) -> bool:
         errors.err_u <= tolerance
         and errors.eq_residual <= tolerance
         and errors.bound_violation <= tolerance
+        and errors.ineq_violation <= tolerance
     )
 
 
@@ -142,9 +154,10 @@ def summarise_steps(
       did not pass in every repeat counted at ``failure_penalty`` (s), ``shift`` (s),
       ``sgm_ratio`` ``sgm_time`` divided by the least ``sgm_time`` among solvers with the
       same (scenario, profile, mode): 1.0 is the fastest,
-      ``max_err_u, max_obj_gap, max_eq_residual, max_bound_violation, max_stationarity``
-      over rows with a vector (NaN when none), ``median_err_u`` likewise, ``fallbacks``
-      steps where the closed loop applied its fallback,
+      ``max_err_u, max_obj_gap, max_eq_residual, max_bound_violation, max_stationarity,
+      max_ineq_violation, max_complementarity`` over rows with a vector (NaN when none; the
+      last two 0 for a steps table stored before the rows existed), ``median_err_u``
+      likewise, ``fallbacks`` steps where the closed loop applied its fallback,
       ``p50_front_end_time`` median over rows of ``front_end_time`` (s; 0 for adapters
       whose front end does nothing per step beyond the timed call).
     """
@@ -171,6 +184,8 @@ def summarise_steps(
             "fallbacks": g["fallback"].sum() if "fallback" in steps else 0,
         }
     )
+    for col in ("ineq_violation", "complementarity"):
+        out[f"max_{col}"] = g[col].max() if col in steps else 0.0
     if "info_times" in steps:
         fe = steps["info_times"].map(front_end_time)
         out["p50_front_end_time"] = fe.groupby(

@@ -79,6 +79,8 @@ def step_rows(
                 "eq_residual": err.eq_residual,
                 "bound_violation": err.bound_violation,
                 "stationarity": err.stationarity,
+                "ineq_violation": err.ineq_violation,
+                "complementarity": err.complementarity,
                 "passed": metrics.passed(u is not None, err, tolerance),
                 "fallback": bool(fallback[k]) if fallback is not None else False,
                 "network_time": float(nt) if isinstance(nt, (int, float)) else math.nan,
@@ -92,6 +94,8 @@ def step_rows(
 def problem_rows(
     scenario: str, source: str, profile: str, mode: str, seq: QPSequence
 ) -> pd.DataFrame:
+    """Rows of problems.parquet: every QP of ``seq`` with its reference answer; ``qp_of_row``
+    is the inverse."""
     rows = []
     for k, (qp, ref) in enumerate(zip(seq.qps, seq.ref)):
         d = qp.to_dict()
@@ -104,18 +108,37 @@ def problem_rows(
                 "step": k,
                 "n": qp.n,
                 "m": qp.m,
+                "p": qp.p,
                 "G": d["G"],
                 "uhat": d["uhat"],
                 "A": [float(x) for x in np.asarray(qp.A).ravel()],
                 "b": d["b"],
                 "lb": d["lb"],
                 "ub": d["ub"],
+                # None (null) when the QP has no C, d fields; else row-major p*n and p
+                "C": None if qp.C is None else [float(x) for x in np.asarray(qp.C).ravel()],
+                "d": d.get("d"),
                 "u_ref": [] if ref.u is None else [float(x) for x in ref.u],
                 "ref_status": ref.status.value,
                 "f_ref": math.nan if ref.u is None else qp.objective(ref.u),
             }
         )
     return pd.DataFrame(rows)
+
+
+def qp_of_row(row: Any) -> StepQP:
+    """The ``StepQP`` of one problems.parquet row (a namedtuple or mapping with its
+    columns), through ``StepQP.from_dict``; a part stored before the rows existed (no
+    ``C``/``d`` columns) gives a QP without rows."""
+    get = row.get if hasattr(row, "get") else lambda k, dflt=None: getattr(row, k, dflt)
+    n, m = int(get("n")), int(get("m"))
+    d: dict[str, Any] = {k: get(k) for k in ("G", "uhat", "b", "lb", "ub")}
+    d["A"] = np.asarray(get("A"), dtype=float).reshape(m, n)
+    C, dd = get("C"), get("d")
+    if C is not None and dd is not None:
+        d["C"] = np.asarray(C, dtype=float).reshape(-1, n)
+        d["d"] = np.asarray(dd, dtype=float)
+    return StepQP.from_dict(d)
 
 
 def trajectory_frame(

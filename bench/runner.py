@@ -35,11 +35,11 @@ from typing import Any, Callable
 import numpy as np
 
 import solvers
-from solvers import Solution, Status, StepQP
+from solvers import Solution, Status
 
 from . import meta, storage, worker
 from .errors import RunError
-from .rows import job_row, problem_rows, run_row, trajectory_frame
+from .rows import job_row, problem_rows, qp_of_row, run_row, trajectory_frame
 from .suites import Job
 
 TIMING_NOTES = [
@@ -142,17 +142,7 @@ def load_source(out: Path, scenario: str) -> worker.QPSequence | None:
     qps, refs = [], []
     r: Any  # one row of the problems table
     for r in df.itertuples(index=False):
-        n, m = int(r.n), int(r.m)
-        qps.append(
-            StepQP(
-                G=r.G,
-                uhat=r.uhat,
-                A=np.asarray(r.A, dtype=float).reshape(m, n),
-                b=r.b,
-                lb=r.lb,
-                ub=r.ub,
-            )
-        )
+        qps.append(qp_of_row(r))
         u = np.asarray(r.u_ref, dtype=float) if len(r.u_ref) else None
         refs.append(Solution(Status(r.ref_status), u=u))
     return worker.QPSequence(qps, refs)

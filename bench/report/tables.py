@@ -61,6 +61,7 @@ REPLAY_COLUMNS = [
     Column("err max", "max_err_u", sci, "min"),
     Column("max eq res", "max_eq_residual", sci, "min"),
     Column("max bound viol", "max_bound_violation", sci, "min"),
+    Column("max row viol", "max_ineq_violation", sci, "min"),
     Column("iter median", "median_iterations", iters, "min"),
     Column("set-up total (us)", "total_setup_time", us, "min"),
     Column("repeats", "repeats", count),
@@ -83,8 +84,8 @@ CLOSED_LOOP_COLUMNS = [
 REPLAY_NOTE = (
     "success: share of (step, repeat) solves within the profile's tolerance of the reference "
     "(error, "
-    "equality and bound residuals); times: per-step median over repeats, then percentiles over "
-    "steps; "
+    "equality, bound and C u <= d row residuals); times: per-step median over repeats, then "
+    "percentiles over steps; "
     "front end p50: per-step work of CVXPY (compile + unpack) or qpsolvers (problem build) "
     "outside the timed backend solve, to add to p50 for a step's full cost; SGM ratio: shifted "
     "geometric mean of per-step time (shift {shift:g} us, a step failed in any repeat "

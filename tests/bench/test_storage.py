@@ -62,6 +62,8 @@ def test_parts_are_atomic_and_read_back_as_one_table(tmp_path):
                 "eq_residual": 0.0,
                 "bound_violation": 0.0,
                 "stationarity": 0.0,
+                "ineq_violation": 0.0,
+                "complementarity": 0.0,
                 "passed": True,
                 "fallback": False,
                 "network_time": math.nan,
