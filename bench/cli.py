@@ -93,6 +93,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="replay or closed_loop; repeatable (default both)",
     )
     r.add_argument(
+        "--formulation",
+        action="append",
+        metavar="KIND[,KIND]",
+        help="run each scenario under each formulation kind (fuzzy_weighting, velocity_damper, "
+        "both; variants named SCENARIO@KIND); repeatable (default: the suite's, else each "
+        "scenario's own)",
+    )
+    r.add_argument(
         "--repeats",
         type=_positive_int,
         default=None,
@@ -235,14 +243,15 @@ def cmd_run(
     api: Any = None,
     log: Callable[[str], None] | None = None,
 ) -> int:
-    from . import runner
+    from . import formulations, runner
     from .suites import Job, get_suite, resolve, split_values
 
     if api is None:
         import scenarios as api  # noqa: N813 - the scenarios package is the default API
 
     selection_given = any(
-        v is not None for v in (args.suite, args.scenario, args.solver, args.profile, args.mode)
+        v is not None
+        for v in (args.suite, args.scenario, args.solver, args.profile, args.mode, args.formulation)
     )
     if args.resume and args.out is None:
         raise UsageError("--resume needs --out DIR (the results folder to finish)")
@@ -255,10 +264,13 @@ def cmd_run(
         if not stored:
             raise UsageError(f"--resume: {args.out}/meta.json holds no plan")
 
+    variants: dict[str, list[str]] = {}
+    kinds: list[str] = []
     if stored is not None and not selection_given:
         suite = stored["suite"]
         jobs = [Job.from_id(j) for j in stored["jobs"]]
-        scen_names = list(dict.fromkeys(j.scenario for j in jobs))
+        variants = dict(stored.get("formulations") or {})
+        scen_names = [n for n in dict.fromkeys(j.scenario for j in jobs) if n not in variants]
     else:
         suite = args.suite or "paper"
         try:
@@ -266,7 +278,15 @@ def cmd_run(
         except SelectionError as exc:
             raise UsageError(str(exc)) from None
         scen_names = split_values(args.scenario) or list(s.scenarios)
+        kinds = split_values(args.formulation) or list(s.formulations)
     keys, loaded = _load_scenarios(scen_names, api)
+    try:
+        if kinds:  # the formulation axis: every scenario under every kind
+            keys, loaded, variants = formulations.expand(keys, scen_names, loaded, kinds, api)
+        elif variants:  # resume: rebuild the recorded variants
+            loaded.update(formulations.rebuild(variants, api))
+    except (SelectionError, ValueError) as exc:
+        raise UsageError(str(exc)) from None
     if not (args.resume and not selection_given):
         try:
             jobs = resolve(suite, keys, args.solver, args.profile, args.mode, valid_scenarios=keys)
@@ -298,6 +318,7 @@ def cmd_run(
         parallel=args.jobs,
         seed=pick("seed", 0),
         quiet=args.quiet,
+        formulations=variants,
     )
     out = args.out or Path("results") / f"{suite}-{datetime.now(timezone.utc):%Y%m%dT%H%M%SZ}"
     r = runner.Runner(

@@ -107,6 +107,9 @@ def scenario_descriptions(scenarios: dict[str, Any]) -> dict[str, Any]:
             "sha256": sha256(src),
             "steps": getattr(sc, "steps", None),
         }
+        form = getattr(sc, "formulation", None)
+        if form is not None:  # the formulation kind the scenario ran under
+            out[name]["formulation"] = str(form.kind)
     return out
 
 

@@ -89,7 +89,9 @@ class Results:
 
     def scenario(self, name: str) -> Any:
         """The scenario object (``scenarios.load``): from the file meta.json names when it is
-        still there with the same content, else the shipped scenario of that name."""
+        still there with the same content, else the shipped scenario of that name; under the
+        formulation kind meta.json records for it (a variant ``<scenario>@<kind>`` of
+        ``--formulation``)."""
         if name not in self._scenarios:
             import scenarios
 
@@ -100,6 +102,9 @@ class Results:
                 sc = scenarios.load(src)
             elif name in scenarios.names():
                 sc = scenarios.load(name)
+            kind = info.get("formulation")
+            if sc is not None and kind and kind != sc.formulation.kind:
+                sc = scenarios.with_formulation(sc, kind)  # a variant of the formulation axis
             if sc is None:
                 raise ReportError(
                     f"scenario {name!r}: its file {src!r} is gone or changed and no shipped "

@@ -71,6 +71,9 @@ class RunOptions:
     seed: int = 0
     quiet: bool = False
     blas_threads: int | None = 1
+    #: the formulation variants of the run (``bench.formulations.expand``): name ->
+    #: [scenario as given, kind]; empty when the run has no formulation axis
+    formulations: dict[str, list[str]] = field(default_factory=dict)
 
 
 @dataclass
@@ -119,7 +122,8 @@ def read_meta(out: Path) -> dict[str, Any]:
 
 
 def plan_dict(suite: str, jobs: list[Job], opts: RunOptions) -> dict[str, Any]:
-    return {
+    """meta.json's ``plan``; ``formulations`` only when the run has the formulation axis."""
+    plan: dict[str, Any] = {
         "suite": suite,
         "jobs": [j.job_id for j in jobs],
         "repeats": opts.repeats,
@@ -129,6 +133,9 @@ def plan_dict(suite: str, jobs: list[Job], opts: RunOptions) -> dict[str, Any]:
         "timeout": opts.timeout,
         "parallel": opts.parallel,
     }
+    if opts.formulations:
+        plan["formulations"] = {k: list(v) for k, v in opts.formulations.items()}
+    return plan
 
 
 # ---------------------------------------------------------------- replay sequences

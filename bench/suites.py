@@ -44,6 +44,9 @@ class Suite:
     #: for a tuple of solvers: take those available and skip the rest (a smoke suite
     #: should run on a machine without every library); a user's explicit list never skips.
     skip_unavailable: bool = False
+    #: formulation kinds every scenario runs under (``bench.formulations``); empty: each
+    #: scenario's own
+    formulations: tuple[str, ...] = ()
 
 
 SUITES: dict[str, Suite] = {
@@ -66,6 +69,17 @@ SUITES: dict[str, Suite] = {
         modes=MODES,
         repeats=1,
         skip_unavailable=True,
+    ),
+    "formulations": Suite(
+        name="formulations",
+        description="the paper cases under fuzzy_weighting, velocity_damper and both; every "
+        "available solver; profile mid; both modes",
+        scenarios=("case_i", "case_ii"),
+        solvers=ALL,
+        profiles=("mid",),
+        modes=MODES,
+        repeats=5,
+        formulations=("fuzzy_weighting", "velocity_damper", "both"),
     ),
 }
 

@@ -29,7 +29,7 @@ def run_cli(capsys, *argv):
         ),
         (["run", "--solver", "nosuch"], "unknown solver 'nosuch'; valid: "),
         (["run", "--profile", "ultra"], "unknown profile 'ultra'; valid: default, high, low, mid"),
-        (["run", "--suite", "nope"], "invalid choice: 'nope' (choose from 'paper', 'quick')"),
+        (["run", "--suite", "nope"], "invalid choice: 'nope' (choose from 'paper', 'quick'"),
         (
             ["run", "--mode", "open_loop"],
             "invalid choice: 'open_loop' (choose from 'replay', 'closed_loop')",
