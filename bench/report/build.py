@@ -24,6 +24,7 @@ from ..errors import ReportError
 from ..results import NETWORKS, Results, pooled, read_results
 from . import claims as claims_mod
 from . import figures, tables
+from . import formulations as formulations_mod
 from .animation import write_gif
 from .document import Block, Bullets, Figure, Heading, Para, Table, to_html, to_markdown
 from .formats import sci, us
@@ -457,6 +458,7 @@ def write_report(
     )
     w.environment()
     w.overall()
+    w.add(*formulations_mod.section(res))
     w.claims(Path(claims_file) if claims_file is not None else claims_mod.CLAIMS_FILE)
     for base, names in res.case_groups():
         w.case(base, names)
