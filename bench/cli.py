@@ -94,6 +94,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="replay or closed_loop; repeatable (default both)",
     )
     r.add_argument(
+        "--formulation",
+        action="append",
+        metavar="KIND[,KIND]",
+        help="run each scenario under each formulation kind (fuzzy_weighting, velocity_damper, "
+        "both; variants named SCENARIO@KIND); repeatable (default: the suite's, else each "
+        "scenario's own)",
+    )
+    r.add_argument(
         "--repeats",
         type=_positive_int,
         default=None,
@@ -265,13 +273,31 @@ def _load_scenarios(
     return keys, loaded
 
 
+def _rebuild_variants(
+    variants: dict[str, list[str]], api: Any, results_dir: Path
+) -> dict[str, Any]:
+    """The formulation variants a resumed run recorded (``plan.formulations``): rebuilt from
+    their scenario when it loads by the name given, else from the file the folder kept."""
+    from . import formulations
+
+    out: dict[str, Any] = {}
+    for name, (value, kind) in variants.items():
+        try:
+            out.update(formulations.rebuild({name: [value, kind]}, api))
+        except SelectionError as exc:
+            raise UsageError(str(exc)) from None
+        except (OSError, ValueError):  # a generated scenario: no file of its own to load
+            out.update(_load_scenarios([name], api, results_dir)[1])
+    return out
+
+
 def cmd_run(
     args: argparse.Namespace,
     argv: list[str],
     api: Any = None,
     log: Callable[[str], None] | None = None,
 ) -> int:
-    from . import runner
+    from . import formulations, runner
     from .suites import Job, get_suite, resolve, split_values
 
     if api is None:
@@ -288,6 +314,7 @@ def cmd_run(
             args.family,
             args.seeds,
             args.n,
+            args.formulation,
         )
     )
     if args.resume and args.out is None:
@@ -301,11 +328,15 @@ def cmd_run(
         if not stored:
             raise UsageError(f"--resume: {args.out}/meta.json holds no plan")
 
+    variants: dict[str, list[str]] = {}
     if stored is not None and not selection_given:
         suite = stored["suite"]
         jobs = [Job.from_id(j) for j in stored["jobs"]]
+        variants = dict(stored.get("formulations") or {})
+        names = [n for n in dict.fromkeys(j.scenario for j in jobs) if n not in variants]
         # generated scenarios come back from the files the results folder kept
-        keys, loaded = _load_scenarios(list(dict.fromkeys(j.scenario for j in jobs)), api, args.out)
+        keys, loaded = _load_scenarios(names, api, args.out)
+        loaded.update(_rebuild_variants(variants, api, args.out))
     else:
         # a family without a suite takes the scale suite's lists (every solver, mid, both)
         suite = args.suite or ("scale" if args.family else "paper")
@@ -316,9 +347,16 @@ def cmd_run(
         family = args.family or (None if args.scenario else s.family)
         if family is not None:
             keys, loaded = _generate_scenarios(api, family, s, args.seeds, args.n)
+            given = list(keys)
         else:
-            scen_names = split_values(args.scenario) or list(s.scenarios)
-            keys, loaded = _load_scenarios(scen_names, api, args.out if args.resume else None)
+            given = split_values(args.scenario) or list(s.scenarios)
+            keys, loaded = _load_scenarios(given, api, args.out if args.resume else None)
+        kinds = split_values(args.formulation) or list(s.formulations)
+        if kinds:  # the formulation axis: every scenario under every kind
+            try:
+                keys, loaded, variants = formulations.expand(keys, given, loaded, kinds, api)
+            except (SelectionError, ValueError) as exc:
+                raise UsageError(str(exc)) from None
     if not (args.resume and not selection_given):
         try:
             jobs = resolve(suite, keys, args.solver, args.profile, args.mode, valid_scenarios=keys)
@@ -350,6 +388,7 @@ def cmd_run(
         parallel=args.jobs,
         seed=pick("seed", 0),
         quiet=args.quiet,
+        formulations=variants,
     )
     out = args.out or Path("results") / f"{suite}-{datetime.now(timezone.utc):%Y%m%dT%H%M%SZ}"
     r = runner.Runner(

@@ -36,11 +36,11 @@ from typing import Any, Callable
 import numpy as np
 
 import solvers
-from solvers import Solution, Status, StepQP
+from solvers import Solution, Status
 
 from . import meta, storage, worker
 from .errors import RunError
-from .rows import job_row, problem_rows, run_row, trajectory_frame
+from .rows import job_row, problem_rows, qp_of_row, run_row, trajectory_frame
 from .suites import REPRODUCER_MAX_PATH_ERROR, Job
 
 TIMING_NOTES = [
@@ -72,6 +72,9 @@ class RunOptions:
     seed: int = 0
     quiet: bool = False
     blas_threads: int | None = 1
+    #: the formulation variants of the run (``bench.formulations.expand``): name ->
+    #: [scenario as given, kind]; empty when the run has no formulation axis
+    formulations: dict[str, list[str]] = field(default_factory=dict)
 
 
 @dataclass
@@ -120,7 +123,8 @@ def read_meta(out: Path) -> dict[str, Any]:
 
 
 def plan_dict(suite: str, jobs: list[Job], opts: RunOptions) -> dict[str, Any]:
-    return {
+    """meta.json's ``plan``; ``formulations`` only when the run has the formulation axis."""
+    plan: dict[str, Any] = {
         "suite": suite,
         "jobs": [j.job_id for j in jobs],
         "repeats": opts.repeats,
@@ -130,6 +134,9 @@ def plan_dict(suite: str, jobs: list[Job], opts: RunOptions) -> dict[str, Any]:
         "timeout": opts.timeout,
         "parallel": opts.parallel,
     }
+    if opts.formulations:
+        plan["formulations"] = {k: list(v) for k, v in opts.formulations.items()}
+    return plan
 
 
 # ---------------------------------------------------------------- replay sequences
@@ -143,17 +150,7 @@ def load_source(out: Path, scenario: str) -> worker.QPSequence | None:
     qps, refs = [], []
     r: Any  # one row of the problems table
     for r in df.itertuples(index=False):
-        n, m = int(r.n), int(r.m)
-        qps.append(
-            StepQP(
-                G=r.G,
-                uhat=r.uhat,
-                A=np.asarray(r.A, dtype=float).reshape(m, n),
-                b=r.b,
-                lb=r.lb,
-                ub=r.ub,
-            )
-        )
+        qps.append(qp_of_row(r))
         u = np.asarray(r.u_ref, dtype=float) if len(r.u_ref) else None
         refs.append(Solution(Status(r.ref_status), u=u))
     return worker.QPSequence(qps, refs)

@@ -55,6 +55,9 @@ class Suite:
     family: str | None = None  # scenarios generated from this family ...
     seeds: tuple[int, ...] = ()  # ... for these seeds ...
     n: tuple[int, ...] = ()  # ... and joint counts (empty: the family draws n)
+    #: formulation kinds every scenario runs under (``bench.formulations``); empty: each
+    #: scenario's own
+    formulations: tuple[str, ...] = ()
 
 
 def parse_ints(text: str, what: str = "--seeds") -> tuple[int, ...]:
@@ -87,6 +90,7 @@ _SUITE_KEYS: dict[str, type | tuple[type, ...]] = {
     "family": str,
     "seeds": (list, str),
     "n": list,
+    "formulations": list,
 }
 
 
@@ -151,8 +155,22 @@ def load_suites(path: Path = SUITES_FILE) -> tuple[dict[str, Suite], float]:
             family=t.get("family"),
             seeds=seeds if "family" in t else (),
             n=ns,
+            formulations=_kinds(path, name, t.get("formulations", [])),
         )
     return out, float(threshold) * 1e-3
+
+
+def _kinds(path: Path, suite: str, kinds: list[Any]) -> tuple[str, ...]:
+    """A suite's ``formulations`` list, each a known kind (``scenarios.FORMULATIONS``)."""
+    from scenarios import FORMULATIONS
+
+    bad = [k for k in kinds if k not in FORMULATIONS]
+    if bad:
+        raise SelectionError(
+            f"{path}: suites.{suite}.formulations = {kinds!r}: expected kinds in "
+            f"{list(FORMULATIONS)}"
+        )
+    return tuple(dict.fromkeys(kinds))
 
 
 SUITES, REPRODUCER_MAX_PATH_ERROR = load_suites()

@@ -25,6 +25,7 @@ from ..results import NETWORKS, Results, pooled, read_results
 from . import claims as claims_mod
 from . import families as report_families
 from . import figures, tables
+from . import formulations as formulations_mod
 from .animation import write_gif
 from .document import Block, Bullets, Figure, Heading, Para, Table, to_html, to_markdown
 from .formats import sci, us
@@ -459,6 +460,7 @@ def write_report(
     w.environment()
     w.overall()
     generated = report_families.write(w)  # generated scenarios: per family, not per case
+    w.add(*formulations_mod.section(res))
     w.claims(Path(claims_file) if claims_file is not None else claims_mod.CLAIMS_FILE)
     for base, names in res.case_groups():
         if not generated & set(names):

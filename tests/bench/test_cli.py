@@ -31,7 +31,7 @@ def run_cli(capsys, *argv):
         (["run", "--profile", "ultra"], "unknown profile 'ultra'; valid: default, high, low, mid"),
         (
             ["run", "--suite", "nope"],
-            "invalid choice: 'nope' (choose from 'paper', 'quick', 'scale'",
+            "invalid choice: 'nope' (choose from 'paper', 'quick'",
         ),
         (["run", "--family", "random", "--seeds", "3-1"], "'3-1' is not a range"),
         (["run", "--family", "random", "--n", "1"], "every number of joints must be >= 2"),
