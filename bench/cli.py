@@ -154,6 +154,23 @@ def build_parser() -> argparse.ArgumentParser:
         help="summary.csv of `python -m bench work-precision` to include (default: one in "
         "RESULTS_DIR)",
     )
+    for flag, what in (
+        ("--solver", "a solver or a solver group (active-set, network, ...)"),
+        ("--scenario", "a scenario"),
+        ("--family", "a scenario family (a generated family, or a case: case_i)"),
+    ):
+        rep.add_argument(
+            flag,
+            action="append",
+            default=[],
+            metavar="NAME",
+            help=f"focus on {what}; repeat or comma-separate for several (default: all)",
+        )
+    rep.add_argument(
+        "--summary-only",
+        action="store_true",
+        help="only the findings and the headline tables (no figures, no per-scenario detail)",
+    )
 
     cmp_ = sub.add_parser(
         "compare", help="compare two results folders; nonzero exit on a regression"
@@ -333,12 +350,23 @@ def cmd_report(args: argparse.Namespace) -> int:
         raise UsageError(f"--work-precision: no such file {args.work_precision}")
     try:
         written = report.write_report(
-            args.results_dir, args.out, work_precision=args.work_precision
+            args.results_dir,
+            args.out,
+            work_precision=args.work_precision,
+            solvers=_names(args.solver),
+            scenarios=_names(args.scenario),
+            families=_names(args.family),
+            summary_only=args.summary_only,
         )
     except ReportError as exc:
         raise UsageError(str(exc)) from None
     print(str(written or args.out or args.results_dir))
     return 0
+
+
+def _names(values: list[str]) -> list[str]:
+    """Repeated and comma-separated option values as one list, blanks dropped."""
+    return [v.strip() for x in values for v in x.split(",") if v.strip()]
 
 
 def cmd_compare(args: argparse.Namespace) -> int:

@@ -1,32 +1,57 @@
 """``python -m bench report DIR [--out PATH]``: a results folder -> report.md + report.html.
 
-The report (docs/RESULTS.md is the input's schema) holds, overall and per case/scenario:
-the environment and settings (meta.json), solver tables per profile (replay: identical
-problems for all; closed loop: each solver drives its own arm), the paper's figures
-redrawn from the reference-driven run (motion, joint velocities, clearance and the
-redundant joint), the paper's claims measured on the trajectories (claims.toml here),
-time ECDFs, Dolan-More performance profiles, work-precision diagrams, and one animated
-GIF per case. Figures are written to ``figures/`` beside the report as PNG and SVG;
-report.html embeds them and opens offline. Every number comes from ``bench.metrics`` or
-the stored trajectories.
+The report (docs/RESULTS.md is the input's schema) is a list of sections, each a builder
+in ``SECTIONS`` (add one there to add a section), read top down by a user who wants the
+answer first:
+
+1. findings (``findings``: each line computed from the results, with its numbers and a
+   link to its detail) and the solvers at a glance (``aggregate.overview``);
+2. the headline figures: time ECDF, Dolan-More profile and work-precision drawn for the
+   best few solvers of each group plus every network (``groups``, ``solver_groups.toml``),
+   and the same figures with one panel per group drawing all of its solvers;
+3. solver x scenario-family / size matrices (success, p50; p95 and max on demand);
+4. the jobs where something failed, each with its reproducer file (``failures``);
+5. the paper's claims (``claims``), the paper cases' figures and per-scenario tables;
+6. the full solver tables over all scenarios;
+7. the appendix: environment, settings, package versions, tolerance mapping.
+
+Every solver keeps one colour, line style and marker across the report's figures (shades
+of its group's colour). Figures are written to ``figures/`` beside the report as PNG and
+SVG; report.html embeds them (the solver figures as inline SVG one can zoom and toggle
+solvers in), has sortable and filterable tables, and opens offline. Every number comes
+from ``bench.metrics`` or the stored trajectories.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import pandas as pd
 
+import scenarios as scenarios_pkg
+
 from .. import metrics
 from ..errors import ReportError
 from ..results import NETWORKS, Results, pooled, read_results
+from . import aggregate, failures, figures, findings, tables
 from . import claims as claims_mod
-from . import figures, tables
 from .animation import write_gif
-from .document import Block, Bullets, Figure, Heading, Para, Table, to_html, to_markdown
+from .document import (
+    Block,
+    Bullets,
+    Details,
+    Figure,
+    Heading,
+    Para,
+    Table,
+    to_html,
+    to_markdown,
+)
 from .formats import sci, us
+from .groups import GROUPS_FILE, SolverGroups, load_groups
+from .selection import select
 
 FIGURES = "figures"
 #: where ``write_report`` looks for a work-precision summary when none is given: the
@@ -34,6 +59,14 @@ FIGURES = "figures"
 WORK_PRECISION_SUMMARY = Path("work_precision") / "summary.csv"
 #: the columns of that summary the report reads (docs/RESULTS.md gives the whole schema)
 WORK_PRECISION_COLUMNS = ("part", "set", "solver", "config", "level", "reached", "us_med")
+#: anchors the findings link to
+ANCHORS = {
+    "solvers": "solvers-at-a-glance",
+    "failures": "failing-jobs",
+    "closed_loop": "failing-jobs",
+    "jobs": "failing-jobs",
+    "claims": "claims-table",
+}
 
 
 def out_paths(results_dir: Path, out: Path | None) -> tuple[Path, Path]:
@@ -51,33 +84,201 @@ class _Writer:
     """Collects blocks and figure files for one report."""
 
     def __init__(
-        self, res: Results, folder: Path, gif_stride: int, pose_every: int, animate: bool
+        self,
+        res: Results,
+        folder: Path,
+        groups: SolverGroups,
+        gif_stride: int,
+        pose_every: int,
+        animate: bool,
+        claims_file: Path,
+        wp: pd.DataFrame | None,
+        wp_source: Path | None,
     ) -> None:
         self.res = res
         self.folder = folder
         self.fig_dir = folder / FIGURES
         self.blocks: list[Block] = []
         self.written: set[Path] = set()
-        self.styles = figures.solver_styles(res.jobs["solver"].tolist())
+        self.groups = groups
+        self.by_group = groups.by_group(res.jobs["solver"].tolist())
+        self.styles = figures.solver_styles(
+            res.jobs["solver"].tolist(), self.by_group, groups.colours
+        )
         self.gif_stride = gif_stride
         self.pose_every = pose_every
         self.animate = animate
+        self.claims_file = claims_file
+        self.claim_list = claims_mod.load_claims(claims_file)
+        self.verdicts = claims_mod.evaluate_all(self.claim_list, lambda s: res.trajectory(s))
+        self.wp, self.wp_source = wp, wp_source
+        self.findings: list[findings.Finding] = []
 
     def add(self, *blocks: Block | None) -> None:
         self.blocks.extend(b for b in blocks if b is not None)
 
-    def figure(self, fig: Any, stem: str, caption: str) -> None:
+    def figure(
+        self, fig: Any, stem: str, caption: str, solvers: Sequence[str] = (), anchor: str = ""
+    ) -> None:
+        """Save ``fig`` and add it; ``solvers``: the solvers it draws (interactive in HTML)."""
         png, svg = figures.save(fig, self.fig_dir, stem)
         self.written |= {png, svg}
         rel = Path(FIGURES)
-        self.add(Figure(rel / png.name, caption, [rel / svg.name]))
+        self.add(
+            Figure(
+                rel / png.name,
+                caption,
+                [rel / svg.name],
+                anchor=anchor or f"fig-{stem}".replace("_", "-"),
+                solvers=list(solvers),
+            )
+        )
+
+    def headline_names(self, profile: str) -> list[str]:
+        """The solvers of the headline figures for ``profile`` (``SolverGroups.headline``
+        scored by the pooled replay SGM ratio)."""
+        st = self.res.steps[
+            (self.res.steps["mode"] == "replay") & (self.res.steps["profile"] == profile)
+        ]
+        summ = metrics.summarise_steps(pooled(st))
+        score = dict(zip(summ["solver"], summ["sgm_ratio"].astype(float)))
+        return self.groups.headline(score)
+
+    # ---------------------------------------------------------------- sections
+
+    def summary(self) -> None:
+        res = self.res
+        self.findings = findings.compute(res, self.groups, self.verdicts, ANCHORS)
+        fo: dict[str, dict[str, int]] = {
+            p: findings.false_optima(res, p, "").values["false_optima"] for p in res.profiles
+        }
+        self.add(
+            Heading(2, "Findings"),
+            Bullets([findings.as_text(f) for f in self.findings]),
+            Para(
+                "Solver groups (method class of each library solver's backend, "
+                f"`{_display_path(self.groups.source)}`): "
+                + "; ".join(f"**{g}** {len(v)}" for g, v in self.by_group.items())
+                + "."
+            ),
+        )
+        for p in res.profiles:
+            self.add(
+                aggregate.overview(
+                    res,
+                    p,
+                    self.groups,
+                    ANCHORS["solvers"] if p == res.profiles[0] else f"solvers-{p}",
+                    fo[p],
+                )
+            )
+
+    def matrices(self) -> None:
+        res = self.res
+        self.add(
+            Heading(2, "By scenario family and size"),
+            Para(
+                "Replay steps pooled per column (a family: the scenarios of one case or of one "
+                "generated family; a size: the scenarios with n joints)."
+            ),
+        )
+        for p in res.profiles:
+            self.add(*aggregate.matrices(res, p, self.groups, ["success_rate", "p50_time"], "m"))
+            self.add(
+                Details(
+                    f"p95 and max solve time by family and size, profile {p}",
+                    list(aggregate.matrices(res, p, self.groups, ["p95_time", "max_time"], "m")),
+                )
+            )
+
+    def failing(self) -> None:
+        res = self.res
+        self.add(Heading(2, "Where something failed"))
+        t = failures.failures_table(res, self.folder, ANCHORS["failures"])
+        self.add(
+            t
+            if t is not None
+            else Para("No job collided, fell back, claimed a false optimum or failed to finish."),
+            tables.failed_jobs_table(res),
+        )
+
+    def headline_figures(self) -> None:
+        res = self.res
+        self.add(
+            Heading(2, "Figures"),
+            Para(
+                "Headline figures draw the best "
+                f"{self.groups.best_per_group} solvers of each library group (by SGM ratio) "
+                "plus the exact solver and every network; the per-group figures below draw "
+                "every solver, one panel per group. One colour and marker per solver "
+                "throughout (shades of its group's colour)."
+            ),
+        )
+        replay = res.steps[res.steps["mode"] == "replay"]
+        for p in res.profiles:
+            st = replay[replay["profile"] == p]
+            if st.empty:
+                continue
+            names = self.headline_names(p)
+            ps = metrics.per_step(pooled(st))
+            ratios = metrics.performance_ratios(pooled(st))
+            n_prob = ratios[["scenario", "step"]].drop_duplicates().shape[0]
+            present = set(ps["solver"])
+            head = [n for n in names if n in present]
+            groups = {
+                g: [n for n in v if n in present]
+                for g, v in self.by_group.items()
+                if any(n in present for n in v)
+            }
+            self.figure(
+                figures.ecdf_figure(
+                    ps, self.styles, f"All scenarios, replay, profile {p}: headline", head
+                ),
+                f"overall_ecdf_{p}",
+                f"All scenarios, profile {p}: fraction of per-step problems passed within a "
+                f"solve time (ECDF, log axis), {len(head)} of {len(present)} solvers (the best "
+                "of each group, the networks); a curve ends at the solver's pass rate.",
+                head,
+            )
+            self.figure(
+                figures.performance_profile_figure(
+                    ratios, self.styles, f"Dolan-More performance profile, profile {p}", head
+                ),
+                f"performance_profile_{p}",
+                f"Profile {p}: Dolan-More performance profile over all {n_prob} per-step "
+                "problems; ratio = solver's per-step time / best passing solver's (of all "
+                f"{len(present)}); a failure counts as a ratio above every other.",
+                head,
+            )
+            self.figure(
+                figures.group_panels_figure(
+                    "ecdf", ps, groups, self.styles, f"ECDF per solver group, profile {p}"
+                ),
+                f"groups_ecdf_{p}",
+                f"Profile {p}: the ECDF of every solver, one panel per group.",
+                sorted(present),
+            )
+            self.figure(
+                figures.group_panels_figure(
+                    "profile",
+                    ratios,
+                    groups,
+                    self.styles,
+                    f"Performance profile per solver group, profile {p}",
+                ),
+                f"groups_profile_{p}",
+                f"Profile {p}: the performance profile of every solver (ratios against the best "
+                "of all), one panel per group.",
+                sorted(present),
+            )
+        self.work_precision()
 
     # ---------------------------------------------------------------- sections
 
     def environment(self) -> None:
         res = self.res
         self.add(
-            Heading(2, "Environment and settings"),
+            Heading(2, "Appendix: environment and settings"),
             tables.environment_bullets(res),
             tables.scenarios_table(res),
             tables.solvers_table(res),
@@ -92,7 +293,7 @@ class _Writer:
     def overall(self) -> None:
         res = self.res
         self.add(
-            Heading(2, "Overall"),
+            Heading(2, "Full solver tables, all scenarios"),
             Para(
                 "Every per-step problem of every scenario pooled: replay tables rank solvers on "
                 "the same QPs "
@@ -106,11 +307,35 @@ class _Writer:
                 tables.replay_table(res, None, p, note=i == 0),
                 tables.closed_loop_table(res, None, p, note=i == 0),
             )
-        self.add(tables.failed_jobs_table(res))
 
-    def claims(self, claim_file: Path) -> None:
+    def cases(self) -> None:
+        """The paper cases (the shipped scenarios) with their figures, then every other
+        scenario where something failed; the rest only in the aggregated tables."""
         res = self.res
-        cl = claims_mod.load_claims(claim_file)
+        shipped = set(scenarios_pkg.names())
+        failing = set(failures.failure_rows(res)["scenario"])
+        quiet = []
+        for base, names in res.case_groups():
+            if any(n in shipped for n in names):
+                self.case(base, names)
+                continue
+            for n in names:
+                if n in failing:
+                    self.add(Heading(2, f"Scenario {n} (something failed)"))
+                    self.scenario_tables(n)
+                else:
+                    quiet.append(n)
+        if quiet:
+            self.add(
+                Para(
+                    f"{len(quiet)} other scenarios had no failure; they are in the family and size "
+                    "tables only."
+                )
+            )
+
+    def claims(self) -> None:
+        res = self.res
+        claim_file, cl = self.claims_file, self.claim_list
         self.add(
             Heading(2, "The paper's claims"),
             Para(
@@ -122,7 +347,7 @@ class _Writer:
                 "paper."
             ),
         )
-        verdicts = claims_mod.evaluate_all(cl, lambda s: res.trajectory(s))
+        verdicts = self.verdicts
         rows = [
             [v.claim.id, v.claim.scenario, v.claim.text, v.measured, v.match_text] for v in verdicts
         ]
@@ -135,6 +360,7 @@ class _Writer:
                 ["id", "scenario", "claim", "measured", "match?"],
                 rows,
                 ["l", "l", "l", "l", "l"],
+                anchor=ANCHORS["claims"],
             )
         )
         # the same claims on every solver's own closed loop
@@ -228,97 +454,102 @@ class _Writer:
 
     def scenario_tables(self, name: str) -> None:
         res = self.res
-        self.add(Heading(3, f"Scenario {name}: solvers"), Para("Columns as in the overall tables."))
         for p in res.profiles:
-            self.add(
-                tables.replay_table(res, name, p, note=False),
-                tables.closed_loop_table(res, name, p, note=False),
-            )
             st = res.steps[
                 (res.steps["scenario"] == name)
                 & (res.steps["mode"] == "replay")
                 & (res.steps["profile"] == p)
             ]
             if not st.empty:
+                head = [n for n in self.headline_names(p) if n in set(st["solver"])]
                 self.figure(
                     figures.ecdf_figure(
-                        metrics.per_step(st), self.styles, f"{name}, replay, profile {p}"
+                        metrics.per_step(st), self.styles, f"{name}, replay, profile {p}", head
                     ),
                     f"{name}_ecdf_{p}",
                     f"{name}, profile {p}: fraction of steps passed within a per-step solve time "
-                    "(ECDF, log time axis); "
-                    "a curve ends at the solver's pass rate.",
+                    "(ECDF, log time axis), the headline solvers; a curve ends at the solver's "
+                    "pass rate.",
+                    head,
                 )
-
-    def distributions(self, wp: pd.DataFrame | None, wp_source: Path | None) -> None:
-        res = self.res
-        self.add(Heading(2, "Solve-time distributions, performance profiles, work-precision"))
-        replay = res.steps[res.steps["mode"] == "replay"]
-        for p in res.profiles:
-            st = replay[replay["profile"] == p]
-            if st.empty:
-                continue
-            self.figure(
-                figures.ecdf_figure(
-                    metrics.per_step(pooled(st)), self.styles, f"all scenarios, replay, profile {p}"
-                ),
-                f"overall_ecdf_{p}",
-                f"All scenarios, profile {p}: fraction of per-step problems passed within a solve "
-                "time (ECDF, log axis).",
-            )
-            ratios = metrics.performance_ratios(st)
-            self.figure(
-                figures.performance_profile_figure(
-                    ratios, self.styles, f"Dolan-More performance profile, replay, profile {p}"
-                ),
-                f"performance_profile_{p}",
-                f"Profile {p}: Dolan-More performance profile over all "
-                f"{ratios[['scenario', 'step']].drop_duplicates().shape[0]} "
-                "per-step problems; ratio = solver's per-step time / best passing solver's; a "
-                "failure counts as "
-                "a ratio above every other (never reached).",
-            )
-        summ = metrics.summarise_steps(pooled(replay)) if not replay.empty else pd.DataFrame()
-        if not summ.empty:
-            pts = summ[["solver", "profile", "p50_time", "median_err_u", "max_err_u"]]
-            self.figure(
-                figures.work_precision_figure(
-                    pts,
-                    self.styles,
-                    "Work-precision, replay, all scenarios",
-                    networks=NETWORKS,
-                    extra=work_precision_curves(wp),
-                ),
-                "work_precision",
-                "Median error vs reference (max|u - u_ref| per step) against median per-step "
-                "solve time, one point "
-                "per solver and profile (a solver's profiles joined); stars: the Lagrangian / "
-                "projection networks.",
-            )
-            rows = [
-                [
-                    str(r.solver),
-                    str(r.profile),
-                    us(r.p50_time),
-                    sci(r.median_err_u),
-                    sci(r.max_err_u),
-                ]
-                for r in pts.sort_values(["solver", "profile"]).itertuples()
-            ]
             self.add(
-                Table(
-                    "Work-precision points (replay, all scenarios)",
-                    ["solver", "profile", "p50 (us)", "err median", "err max"],
-                    rows,
-                    ["l", "l", "r", "r", "r"],
+                Details(
+                    f"Scenario {name}, profile {p}: every solver's replay and closed-loop table",
+                    [
+                        b
+                        for b in (
+                            tables.replay_table(res, name, p, note=False),
+                            tables.closed_loop_table(res, name, p, note=False),
+                        )
+                        if b is not None
+                    ],
                 )
             )
+
+    def work_precision(self) -> None:
+        res = self.res
+        replay = res.steps[res.steps["mode"] == "replay"]
+        summ = metrics.summarise_steps(pooled(replay)) if not replay.empty else pd.DataFrame()
+        if summ.empty:
+            return
+        pts = summ[["solver", "profile", "p50_time", "median_err_u", "max_err_u"]]
+        head = sorted({n for p in res.profiles for n in self.headline_names(p)})
+        self.figure(
+            figures.work_precision_figure(
+                pts,
+                self.styles,
+                "Work-precision, replay, all scenarios",
+                networks=NETWORKS,
+                extra=work_precision_curves(self.wp),
+                names=head,
+            ),
+            "work_precision",
+            "Median error vs reference (max|u - u_ref| per step) against median per-step "
+            f"solve time, one point per solver and profile, {len(head)} headline solvers "
+            "(every solver in the table below); stars: the networks.",
+            head,
+        )
+        rows = [
+            [str(r.solver), str(r.profile), us(r.p50_time), sci(r.median_err_u), sci(r.max_err_u)]
+            for r in pts.sort_values(["solver", "profile"]).itertuples()
+        ]
+        self.add(
+            Details(
+                "Work-precision points of every solver",
+                [
+                    Table(
+                        "Work-precision points (replay, all scenarios)",
+                        ["solver", "profile", "p50 (us)", "err median", "err max"],
+                        rows,
+                        ["l", "l", "r", "r", "r"],
+                    )
+                ],
+            )
+        )
+
+    def sweep(self) -> None:
+        wp, wp_source = self.wp, self.wp_source
         if wp is not None and wp_source is not None:
             self.add(
-                Heading(3, "Network work-precision sweep"),
+                Heading(2, "Appendix: network work-precision sweep"),
                 Para(f"From `{wp_source.name}` (written by `python -m bench work-precision`)."),
                 generic_table(f"{wp_source.name}: {len(wp)} rows", wp),
             )
+
+
+#: the report's sections in order: (name, builder, in a ``--summary-only`` report)
+Section = tuple[str, Callable[[_Writer], None], bool]
+SECTIONS: list[Section] = [
+    ("summary", _Writer.summary, True),
+    ("figures", _Writer.headline_figures, False),
+    ("matrices", _Writer.matrices, True),
+    ("failures", _Writer.failing, True),
+    ("claims", _Writer.claims, False),
+    ("cases", _Writer.cases, False),
+    ("full tables", _Writer.overall, False),
+    ("environment", _Writer.environment, False),
+    ("sweep", _Writer.sweep, False),
+]
 
 
 def _display_path(p: Path) -> str:
@@ -394,6 +625,11 @@ def write_report(
     animate: bool = True,
     gif_stride: int = 4,
     pose_every: int = 16,
+    solvers: Sequence[str] = (),
+    scenarios: Sequence[str] = (),
+    families: Sequence[str] = (),
+    summary_only: bool = False,
+    groups_file: Path | str | None = None,
 ) -> Path:
     """Write report.md, report.html and figures/ for a results folder.
 
@@ -416,6 +652,13 @@ def write_report(
         Simulation steps per animation frame (default 4).
     pose_every : int
         Simulation steps between the stick figures of the motion figures (default 16).
+    solvers, scenarios, families : sequence of str
+        A focused report: only these solvers (names or solver groups, e.g. ``active-set``),
+        scenarios and scenario families (``aggregate.scenario_family``); empty: all.
+    summary_only : bool
+        Only the findings and the headline tables (no figures, no per-scenario detail).
+    groups_file : Path or str, optional
+        The solver groups (default ``bench/report/solver_groups.toml``).
 
     Returns
     -------
@@ -425,8 +668,8 @@ def write_report(
     Raises
     ------
     ReportError
-        When ``results_dir`` is not a results folder, or the work-precision file lacks the
-        columns of its schema.
+        When ``results_dir`` is not a results folder, the work-precision file lacks the
+        columns of its schema, or a selection names nothing in the results.
 
     Notes
     -----
@@ -442,25 +685,48 @@ def write_report(
     )
     wp = read_work_precision(wp_path) if wp_path is not None else None
 
-    w = _Writer(res, folder, gif_stride=gif_stride, pose_every=pose_every, animate=animate)
+    groups = load_groups(groups_file if groups_file is not None else GROUPS_FILE)
+    selection = [
+        f"{flag} {', '.join(v)}"
+        for flag, v in (("--solver", solvers), ("--scenario", scenarios), ("--family", families))
+        if v
+    ]
+    if selection:
+        res = select(res, groups, solvers, scenarios, families)
+    w = _Writer(
+        res,
+        folder,
+        groups,
+        gif_stride=gif_stride,
+        pose_every=pose_every,
+        animate=animate and not summary_only,
+        claims_file=Path(claims_file) if claims_file is not None else claims_mod.CLAIMS_FILE,
+        wp=wp,
+        wp_source=wp_path,
+    )
     suite = res.meta.get("plan", {}).get("suite", "?")
+    flags = "".join(f" {x}" for x in selection) + (" --summary-only" if summary_only else "")
     w.add(
         Heading(1, f"Benchmark report: suite {suite}"),
         Para(
-            f"Results folder `{results_dir.name}`; regenerate with `python -m bench report "
-            f"{results_dir} --out {folder}`. "
+            (
+                f"**Focused report** ({'; '.join(selection)}): rankings and ratios are among "
+                "the selected solvers only. "
+                if selection
+                else ""
+            )
+            + f"Results folder `{results_dir.name}`; regenerate with `python -m bench report "
+            f"{results_dir} --out {folder}{flags}`. "
             "Units: times in us (per-step solve time, the adapters' own), lengths in mm, angles "
             "in deg. "
-            f"Solvers: {res.jobs['solver'].nunique()}; scenarios: {', '.join(res.scenario_names)}; "
-            f"profiles: {', '.join(res.profiles)}; jobs: {len(res.jobs)}."
+            f"Solvers: {res.jobs['solver'].nunique()}; scenarios: {len(res.scenario_names)}; "
+            f"profiles: {', '.join(res.profiles)}; jobs: {len(res.jobs)}. The environment, "
+            "settings, versions and tolerance mapping are in the appendix at the end."
         ),
     )
-    w.environment()
-    w.overall()
-    w.claims(Path(claims_file) if claims_file is not None else claims_mod.CLAIMS_FILE)
-    for base, names in res.case_groups():
-        w.case(base, names)
-    w.distributions(wp, wp_path)
+    for _name, build, in_summary in SECTIONS:
+        if in_summary or not summary_only:
+            build(w)
 
     md_path.write_text(to_markdown(w.blocks))
     (folder / "report.html").write_text(

@@ -2,8 +2,13 @@
 
 Markdown tables are for diffing two runs (qpbenchmark style): a one-line title before each
 table, cells already formatted by the caller, no padding (a wider cell never re-aligns the
-other lines). HTML embeds every image (base64) and links to nothing outside itself.
-Inline markup understood in text and cells: ``code`` and **bold**.
+other lines). HTML embeds every image (base64, or an interactive figure's SVG inline)
+and links to nothing outside itself; its script (plain JavaScript written here, no
+library, no network) makes tables sortable (click a header) and filterable (the box above
+a table), and interactive figures zoomable (wheel, drag; double-click resets) with a
+check box per solver to hide or show its lines. Tables and figures with an ``anchor``
+can be linked to (``[text](#anchor)``). Inline markup understood in text and cells:
+``code``, **bold** and [text](#anchor) links.
 """
 
 from __future__ import annotations
@@ -44,6 +49,8 @@ class Table:
     #: one of "l", "r" per column (default: first column left, the rest right)
     align: list[str] | None = None
     note: str = ""
+    #: id to link to (``#anchor``); "" for none
+    anchor: str = ""
 
     def aligns(self) -> list[str]:
         return self.align or ["l"] + ["r"] * (len(self.header) - 1)
@@ -57,9 +64,22 @@ class Figure:
     caption: str
     #: other formats of the same figure, linked from the Markdown (e.g. the SVG)
     alternates: list[Path] = field(default_factory=list)
+    #: id to link to (``#anchor``); "" for none
+    anchor: str = ""
+    #: the solvers drawn (SVG groups ``solver:<name>``): the HTML embeds the SVG
+    #: alternate inline with a check box per solver and zoom; empty: a plain image
+    solvers: list[str] = field(default_factory=list)
 
 
-Block = Union[Heading, Para, Bullets, Table, Figure]
+@dataclass
+class Details:
+    """Blocks shown on demand: folded in HTML (``<details>``), and in Markdown too."""
+
+    summary: str
+    blocks: list["Block"]
+
+
+Block = Union[Heading, Para, Bullets, Table, Figure, Details]
 
 
 # ------------------------------------------------------------------ Markdown
@@ -67,6 +87,10 @@ Block = Union[Heading, Para, Bullets, Table, Figure]
 
 def _md_cell(text: str) -> str:
     return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def _md_anchor(anchor: str) -> str:
+    return f'<a id="{anchor}"></a>\n\n' if anchor else ""
 
 
 def to_markdown(blocks: Sequence[Block]) -> str:
@@ -79,7 +103,7 @@ def to_markdown(blocks: Sequence[Block]) -> str:
         elif isinstance(b, Bullets):
             out.append("\n".join(f"- {item}" for item in b.items))
         elif isinstance(b, Table):
-            lines = [f"**{b.title}**", ""]
+            lines = ([f'<a id="{b.anchor}"></a>', ""] if b.anchor else []) + [f"**{b.title}**", ""]
             lines.append("| " + " | ".join(_md_cell(h) for h in b.header) + " |")
             lines.append("|" + "|".join(":---" if a == "l" else "---:" for a in b.aligns()) + "|")
             lines += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in b.rows]
@@ -88,7 +112,13 @@ def to_markdown(blocks: Sequence[Block]) -> str:
             out.append("\n".join(lines))
         elif isinstance(b, Figure):
             alt = "".join(f" ([{p.suffix[1:].upper()}]({p.as_posix()}))" for p in b.alternates)
-            out.append(f"![{_md_cell(b.caption)}]({b.path.as_posix()})\n\n*{b.caption}*{alt}")
+            out.append(
+                f"{_md_anchor(b.anchor)}![{_md_cell(b.caption)}]({b.path.as_posix()})"
+                f"\n\n*{b.caption}*{alt}"
+            )
+        elif isinstance(b, Details):
+            inner = to_markdown(b.blocks).rstrip("\n")
+            out.append(f"<details><summary>{b.summary}</summary>\n\n{inner}\n\n</details>")
         else:  # pragma: no cover - the Block union is closed
             raise TypeError(f"unknown block {type(b).__name__}")
     return "\n\n".join(out) + "\n"
@@ -102,17 +132,67 @@ _CSS = (
     "margin:1em auto;padding:0 1em;color:#222;line-height:1.4}\n"
     "table{border-collapse:collapse;margin:.3em 0 1.2em;font-size:.85em}\n"
     "th,td{border:1px solid #ccc;padding:.2em .5em}\n"
-    "th{background:#f2f2f2}\n"
+    "th{background:#f2f2f2;cursor:pointer;user-select:none}\n"
+    "th.asc::after{content:' \\25B2'}th.desc::after{content:' \\25BC'}\n"
     "td.r{text-align:right;font-variant-numeric:tabular-nums}\n"
     "td.l{text-align:left}\n"
     ".ttl{font-weight:600;margin-top:1em}\n"
+    "input.flt{margin:.2em 0;font-size:.85em;width:18em}\n"
     "figure{margin:1em 0}\n"
     "figure img{max-width:100%;height:auto;border:1px solid #eee}\n"
+    ".zoom{border:1px solid #eee;overflow:hidden;cursor:grab}\n"
+    ".zoom svg{width:100%;height:auto;display:block}\n"
+    ".pick{font-size:.8em;columns:4;margin:.3em 0}\n"
+    ".pick label{display:block;white-space:nowrap}\n"
     "figcaption{font-style:italic;font-size:.9em;color:#444}\n"
     "code{background:#f5f5f5;padding:0 .2em}\n"
-    "pre{background:#f5f5f5;padding:.5em;overflow-x:auto}\n"
+    "details{margin:.5em 0}summary{cursor:pointer;font-weight:600}\n"
+    ":target{outline:3px solid #fc6}\n"
     "nav ul{columns:2}\n"
 )
+
+#: sortable / filterable tables, zoomable figures with per-solver check boxes
+_JS = r"""
+function num(t){t=t.replace(/\*/g,'').replace('%','').trim();
+ if(t==='-'||t==='')return NaN;var x=parseFloat(t);
+ return (isNaN(x)||!/^[-+0-9.]/.test(t))?NaN:x;}
+document.querySelectorAll('table.data').forEach(function(tb){
+ var ths=tb.querySelectorAll('th');
+ ths.forEach(function(th,j){th.addEventListener('click',function(){
+  var asc=!th.classList.contains('asc');ths.forEach(function(h){h.classList.remove('asc','desc');});
+  th.classList.add(asc?'asc':'desc');var body=tb.tBodies[0];var rows=Array.from(body.rows);
+  rows.sort(function(a,b){var x=a.cells[j].textContent,y=b.cells[j].textContent;
+   var nx=num(x),ny=num(y);var c;
+   if(!isNaN(nx)||!isNaN(ny)){if(isNaN(nx))return 1;if(isNaN(ny))return -1;c=nx-ny;}
+   else c=x.localeCompare(y);return asc?c:-c;});
+  rows.forEach(function(r){body.appendChild(r);});});});});
+document.querySelectorAll('input.flt').forEach(function(inp){
+ var tb=document.getElementById(inp.dataset.table);
+ inp.addEventListener('input',function(){var q=inp.value.toLowerCase();
+  Array.from(tb.tBodies[0].rows).forEach(function(r){
+   r.style.display=r.textContent.toLowerCase().indexOf(q)>=0?'':'none';});});});
+document.querySelectorAll('figure.ia').forEach(function(fg){
+ var svg=fg.querySelector('svg');var vb=svg.viewBox.baseVal;var v0=[vb.x,vb.y,vb.width,vb.height];
+ function set(v){svg.setAttribute('viewBox',v.join(' '));}
+ svg.addEventListener('wheel',function(e){e.preventDefault();var r=svg.getBoundingClientRect();
+  var b=svg.viewBox.baseVal;var f=e.deltaY<0?0.8:1.25;
+  var px=b.x+(e.clientX-r.left)/r.width*b.width,py=b.y+(e.clientY-r.top)/r.height*b.height;
+  set([px-(px-b.x)*f,py-(py-b.y)*f,b.width*f,b.height*f]);},{passive:false});
+ var drag=null;svg.addEventListener('mousedown',function(e){drag=[e.clientX,e.clientY];});
+ window.addEventListener('mouseup',function(){drag=null;});
+ svg.addEventListener('mousemove',function(e){if(!drag)return;var r=svg.getBoundingClientRect();
+  var b=svg.viewBox.baseVal;var dx=(e.clientX-drag[0])/r.width*b.width,
+  dy=(e.clientY-drag[1])/r.height*b.height;drag=[e.clientX,e.clientY];
+  set([b.x-dx,b.y-dy,b.width,b.height]);});
+ svg.addEventListener('dblclick',function(){set(v0);});
+ fg.querySelectorAll('input[data-solver]').forEach(function(cb){cb.addEventListener('change',
+  function(){fg.querySelectorAll('[data-solver="'+cb.dataset.solver+'"]').forEach(function(g){
+   if(g!==cb)g.style.display=cb.checked?'':'none';});});});
+ fg.querySelectorAll('button[data-all]').forEach(function(bt){bt.addEventListener('click',
+  function(){var on=bt.dataset.all==='1';fg.querySelectorAll('input[data-solver]').forEach(
+   function(cb){if(cb.checked!==on){cb.checked=on;cb.dispatchEvent(new Event('change'));}});});});
+});
+"""
 
 _MIME = {".png": "image/png", ".gif": "image/gif", ".svg": "image/svg+xml", ".jpg": "image/jpeg"}
 
@@ -121,6 +201,7 @@ def _inline(text: str) -> str:
     s = html.escape(str(text), quote=False)
     s = re.sub(r"`([^`]+)`", r"<code>\1</code>", s)
     s = re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", s)
+    s = re.sub(r"\[([^\]]+)\]\((#[A-Za-z0-9_.:-]+)\)", r'<a href="\2">\1</a>', s)
     return s
 
 
@@ -131,10 +212,45 @@ def _data_uri(path: Path) -> str:
     return f"data:{mime};base64," + base64.b64encode(path.read_bytes()).decode("ascii")
 
 
-def to_html(blocks: Sequence[Block], title: str, base: Path) -> str:
-    """The whole page; images (``Figure.path`` relative to ``base``) are embedded."""
-    heads = [b for b in blocks if isinstance(b, Heading) and b.level == 2]
-    toc = "".join(f'<li><a href="#{h.anchor}">{_inline(h.text)}</a></li>' for h in heads)
+#: the SVG group id of a solver's artists (``bench.report.figures.GID_PREFIX``)
+_SOLVER_ID = re.compile(r'id="solver:([^"]+)"')
+
+
+def _inline_svg(path: Path) -> str:
+    """An SVG file's ``<svg>`` element for inlining: no XML prolog, metadata or namespace
+    URIs (HTML's parser knows SVG and xlink without them), no fixed size, each solver's
+    group marked ``data-solver``."""
+    text = path.read_text()
+    text = text[text.index("<svg") :]
+    text = re.sub(r"<metadata>.*?</metadata>", "", text, count=1, flags=re.S)
+    head, rest = text.split(">", 1)
+    head = re.sub(r'\s(width|height|xmlns(:\w+)?)="[^"]*"', "", head)
+    return _SOLVER_ID.sub(r'data-solver="\1"', head + ">" + rest)
+
+
+def _figure_html(b: Figure, base: Path) -> str:
+    anchor = f' id="{b.anchor}"' if b.anchor else ""
+    cap = f"<figcaption>{_inline(b.caption)}</figcaption>"
+    svg = next((p for p in b.alternates if p.suffix.lower() == ".svg"), None)
+    if not b.solvers or svg is None:
+        return (
+            f'<figure{anchor}><img alt="{html.escape(b.caption)}" '
+            f'src="{_data_uri(base / b.path)}">{cap}</figure>'
+        )
+    boxes = "".join(
+        f'<label><input type="checkbox" checked data-solver="{html.escape(n)}"> '
+        f"{html.escape(n)}</label>"
+        for n in b.solvers
+    )
+    return (
+        f'<figure class="ia"{anchor}><div class="zoom">{_inline_svg(base / svg)}</div>'
+        f"{cap}<div>Solvers shown (wheel: zoom, drag: pan, double-click: reset) "
+        '<button data-all="1">all</button> <button data-all="0">none</button></div>'
+        f'<div class="pick">{boxes}</div></figure>'
+    )
+
+
+def _body(blocks: Sequence[Block], base: Path, counter: list[int]) -> list[str]:
     body: list[str] = []
     for b in blocks:
         if isinstance(b, Heading):
@@ -144,6 +260,8 @@ def to_html(blocks: Sequence[Block], title: str, base: Path) -> str:
         elif isinstance(b, Bullets):
             body.append("<ul>" + "".join(f"<li>{_inline(i)}</li>" for i in b.items) + "</ul>")
         elif isinstance(b, Table):
+            counter[0] += 1
+            tid = b.anchor or f"table-{counter[0]}"
             al = b.aligns()
             head = "".join(f"<th>{_inline(h)}</th>" for h in b.header)
             rows = "".join(
@@ -152,20 +270,33 @@ def to_html(blocks: Sequence[Block], title: str, base: Path) -> str:
                 + "</tr>"
                 for row in b.rows
             )
+            flt = (
+                f'<input class="flt" data-table="{tid}" placeholder="filter rows">'
+                if len(b.rows) > 5
+                else ""
+            )
             note = f"<p>{_inline(b.note)}</p>" if b.note else ""
             body.append(
-                f'<div class="ttl">{_inline(b.title)}</div><table><thead><tr>{head}</tr></thead>'
-                f"<tbody>{rows}</tbody></table>{note}"
+                f'<div class="ttl">{_inline(b.title)}</div>{flt}<table class="data" id="{tid}">'
+                f"<thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>{note}"
             )
         elif isinstance(b, Figure):
-            body.append(
-                f'<figure><img alt="{html.escape(b.caption)}" src="{_data_uri(base / b.path)}">'
-                f"<figcaption>{_inline(b.caption)}</figcaption></figure>"
-            )
+            body.append(_figure_html(b, base))
+        elif isinstance(b, Details):
+            inner = "\n".join(_body(b.blocks, base, counter))
+            body.append(f"<details><summary>{_inline(b.summary)}</summary>\n{inner}</details>")
+    return body
+
+
+def to_html(blocks: Sequence[Block], title: str, base: Path) -> str:
+    """The whole page; images (``Figure.path`` relative to ``base``) are embedded."""
+    heads = [b for b in blocks if isinstance(b, Heading) and b.level == 2]
+    toc = "".join(f'<li><a href="#{h.anchor}">{_inline(h.text)}</a></li>' for h in heads)
+    body = _body(blocks, base, [0])
     return (
         f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
         f"<title>{html.escape(title)}</title>"
         f"<style>{_CSS}</style></head><body>\n<nav><ul>{toc}</ul></nav>\n"
         + "\n".join(body)
-        + "\n</body></html>\n"
+        + f"\n<script>{_JS}</script>\n</body></html>\n"
     )

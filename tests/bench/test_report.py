@@ -118,12 +118,23 @@ def test_html_is_self_contained_and_embeds_every_figure(built):
     assert not re.search(r"""(?:src|href)\s*=\s*["'](?!data:|#)""", html), "a link leaves the page"
     assert "http://" not in html and "https://" not in html
     figures = re.findall(r"!\[[^\]]*\]\((figures/[^)]+)\)", md)
-    srcs = re.findall(r'<img [^>]*src="([^"]+)"', html)
-    assert len(srcs) == len(figures) > 0
-    for rel, src in zip(figures, srcs):
+    # a figure is an embedded image, or (solver figures) its SVG inline
+    parts = re.findall(r'<img [^>]*src="([^"]+)"|<figure class="ia"[^>]*><div class="zoom">', html)
+    assert len(parts) == len(figures) > 0
+    inline = [rel for rel, src in zip(figures, parts) if not src]
+    assert inline, "no interactive figure"
+    for rel, src in zip(figures, parts):
+        if not src:
+            continue
         kind = "gif" if rel.endswith(".gif") else "png"
         assert src.startswith(f"data:image/{kind};base64,")
         assert base64.b64decode(src.split(",", 1)[1]) == (out / rel).read_bytes()
+    # every solver line of an inline SVG is marked for the toggles, and each figure has
+    # a check box per solver it draws
+    for rel in inline:
+        svg = (out / rel).with_suffix(".svg").read_text()
+        for name in set(re.findall(r'id="solver:([^"]+)"', svg)):
+            assert f'<input type="checkbox" checked data-solver="{name}">' in html
 
 
 def test_figures_are_png_and_svg_and_gif_small(built):

@@ -24,7 +24,8 @@ def test_html_escapes_text_and_embeds_images(tmp_path):
         "t",
         tmp_path,
     )
-    assert "<script>" not in html and "&lt;script&gt;" in html
+    # the page's own script, once; the text's "<script>" escaped
+    assert html.count("<script>") == 1 and "&lt;script&gt;" in html
     assert "<code>code</code>" in html and "<b>bold</b>" in html
     assert 'id="a-b"' in html and 'href="#a-b"' in html
     assert "data:image/png;base64," + base64.b64encode(png.read_bytes()).decode() in html

@@ -5,7 +5,13 @@ Inputs are SI (trajectory frames, steps tables); the axes are in mm, deg/s and u
 """
 
 from .arm import clearance_figure, motion_figure, velocities_figure
-from .solver_plots import ecdf_figure, performance_profile_figure, work_precision_figure
+from .solver_plots import (
+    GID_PREFIX,
+    ecdf_figure,
+    group_panels_figure,
+    performance_profile_figure,
+    work_precision_figure,
+)
 from .style import save, solver_styles
 
 __all__ = [
@@ -15,6 +21,8 @@ __all__ = [
     "motion_figure",
     "velocities_figure",
     "ecdf_figure",
+    "group_panels_figure",
+    "GID_PREFIX",
     "performance_profile_figure",
     "work_precision_figure",
 ]

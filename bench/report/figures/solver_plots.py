@@ -29,39 +29,58 @@ def _legend_right(fig: Figure, ax: Any, n: int) -> None:
     )
 
 
-def ecdf_figure(per_step: pd.DataFrame, styles: dict[str, dict], title: str) -> Figure:
-    """Fraction of steps a solver *passed* within time t, vs t (us, log): one line per solver.
+#: the SVG group id prefix of a solver's artists; the HTML report toggles them by it
+GID_PREFIX = "solver:"
 
-    ``per_step``: ``bench.metrics.per_step`` rows (solver, solve_time s, passed). A curve
-    ends at the solver's pass rate; failed steps never count as solved.
-    """
-    fig, ax = plt.subplots(figsize=(9.5, 5.0), layout="constrained")
-    names = sorted(per_step["solver"].unique())
+
+def _gid(name: str) -> str:
+    return GID_PREFIX + name
+
+
+def _rate(x: float) -> str:
+    """A fraction as a percentage that never rounds a shortfall up to 100%."""
+    return "100%" if x >= 1.0 else f"{np.floor(x * 1000) / 10:.1f}%"
+
+
+def draw_ecdf(ax: Any, per_step: pd.DataFrame, names: Sequence[str], styles: dict) -> None:
+    """ECDF lines of ``names`` on ``ax`` (see ``ecdf_figure``)."""
     for name in names:
         d = per_step[per_step["solver"] == name]
+        st = styles[name]
         ok = np.sort(d.loc[d["passed"], "solve_time"].to_numpy()) * US
         if ok.size == 0:
-            ax.plot(
-                [],
-                [],
-                label=f"{name} (none passed)",
-                color=styles[name]["color"],
-                ls=styles[name]["linestyle"],
-            )
+            ax.plot([], [], label=f"{name} (none passed)", color=st["color"], ls=st["linestyle"])
             continue
         y = np.arange(1, ok.size + 1) / len(d)
-        st = styles[name]
-        ax.step(
+        (line,) = ax.step(
             np.clip(ok, 1e-3, None),
             y,
             where="post",
             color=st["color"],
             ls=st["linestyle"],
-            lw=1.2,
-            label=f"{name} ({ok.size / len(d):.0%})",
+            lw=1.3,
+            label=f"{name} ({_rate(ok.size / len(d))})",
         )
+        line.set_gid(_gid(name))
     ax.set_xscale("log")
     ax.set_ylim(0, 1.02)
+
+
+def ecdf_figure(
+    per_step: pd.DataFrame,
+    styles: dict[str, dict],
+    title: str,
+    names: Sequence[str] | None = None,
+) -> Figure:
+    """Fraction of steps a solver *passed* within time t, vs t (us, log): one line per solver.
+
+    ``per_step``: ``bench.metrics.per_step`` rows (solver, solve_time s, passed). A curve
+    ends at the solver's pass rate; failed steps never count as solved. ``names``: the
+    solvers to draw (default all, sorted).
+    """
+    fig, ax = plt.subplots(figsize=(9.5, 5.0), layout="constrained")
+    names = list(names) if names is not None else sorted(per_step["solver"].unique())
+    draw_ecdf(ax, per_step, names, styles)
     ax.set_xlabel("per-step solve time t (us, median over repeats; log scale)")
     ax.set_ylabel("fraction of steps passed within t")
     ax.set_title(title)
@@ -69,35 +88,104 @@ def ecdf_figure(per_step: pd.DataFrame, styles: dict[str, dict], title: str) -> 
     return fig
 
 
-def performance_profile_figure(ratios: pd.DataFrame, styles: dict[str, dict], title: str) -> Figure:
-    """Dolan-More profile: fraction of problems with ratio <= tau vs tau (log), per solver.
-
-    ``ratios``: ``bench.metrics.performance_ratios`` rows (solver, ratio; inf = not passed).
-    """
-    fig, ax = plt.subplots(figsize=(9.5, 5.0), layout="constrained")
-    names = sorted(ratios["solver"].unique())
+def _taus(ratios: pd.DataFrame) -> np.ndarray:
     finite = ratios["ratio"][np.isfinite(ratios["ratio"])]
     tau_max = max(2.0, float(finite.max()) * 1.5) if len(finite) else 2.0
-    taus = np.geomspace(1.0, tau_max, 400)
+    return np.geomspace(1.0, tau_max, 400)
+
+
+def draw_profile(
+    ax: Any, ratios: pd.DataFrame, names: Sequence[str], styles: dict, taus: np.ndarray
+) -> None:
+    """Performance-profile lines of ``names`` on ``ax`` (see ``performance_profile_figure``)."""
     for name in names:
         r = np.sort(ratios.loc[ratios["solver"] == name, "ratio"].to_numpy())
         frac = np.searchsorted(r, taus, side="right") / len(r)
         st = styles[name]
-        ax.plot(
+        (line,) = ax.plot(
             taus,
             frac,
             color=st["color"],
             ls=st["linestyle"],
-            lw=1.2,
-            label=f"{name} (best on {np.mean(r <= 1.0):.0%})",
+            lw=1.3,
+            label=f"{name} (best on {_rate(float(np.mean(r <= 1.0)))})",
         )
+        line.set_gid(_gid(name))
     ax.set_xscale("log")
-    ax.set_xlim(1.0, tau_max)
+    ax.set_xlim(1.0, taus[-1])
     ax.set_ylim(0, 1.02)
+
+
+def performance_profile_figure(
+    ratios: pd.DataFrame,
+    styles: dict[str, dict],
+    title: str,
+    names: Sequence[str] | None = None,
+) -> Figure:
+    """Dolan-More profile: fraction of problems with ratio <= tau vs tau (log), per solver.
+
+    ``ratios``: ``bench.metrics.performance_ratios`` rows (solver, ratio; inf = not passed),
+    computed over every solver (so "best" means best of all); ``names``: the solvers to
+    draw (default all).
+    """
+    fig, ax = plt.subplots(figsize=(9.5, 5.0), layout="constrained")
+    names = list(names) if names is not None else sorted(ratios["solver"].unique())
+    draw_profile(ax, ratios, names, styles, _taus(ratios))
     ax.set_xlabel("tau: per-step time / best passing solver's time on that step (log scale)")
     ax.set_ylabel("fraction of problems with ratio <= tau")
     ax.set_title(title)
     _legend_right(fig, ax, len(names))
+    return fig
+
+
+def group_panels_figure(
+    kind: str,
+    data: pd.DataFrame,
+    groups: dict[str, list[str]],
+    styles: dict[str, dict],
+    title: str,
+) -> Figure:
+    """One panel per solver group, every solver of the group drawn in it, shared axes.
+
+    ``kind``: ``"ecdf"`` (``data`` = ``bench.metrics.per_step`` rows) or ``"profile"``
+    (``data`` = ``bench.metrics.performance_ratios`` rows over every solver).
+    """
+    if kind not in ("ecdf", "profile"):
+        raise ValueError(f"group_panels_figure: kind {kind!r}; expected 'ecdf' or 'profile'")
+    k = len(groups)
+    cols = 2 if k > 1 else 1
+    rows = -(-k // cols)
+    fig, axes = plt.subplots(
+        rows,
+        cols,
+        figsize=(6.2 * cols, 3.4 * rows),
+        squeeze=False,
+        sharex=True,
+        sharey=True,
+        layout="constrained",
+    )
+    taus = _taus(data) if kind == "profile" else None
+    for ax, (g, names) in zip(axes.flat, groups.items()):
+        if kind == "ecdf":
+            draw_ecdf(ax, data, names, styles)
+        else:
+            assert taus is not None
+            draw_profile(ax, data, names, styles, taus)
+        ax.set_title(f"{g} ({len(names)})", fontsize=9)
+        ax.legend(loc="best", fontsize=7, frameon=True, framealpha=0.85)
+    for ax in list(axes.flat)[k:]:
+        ax.set_visible(False)
+    fig.supxlabel(
+        "per-step solve time t (us, log)"
+        if kind == "ecdf"
+        else "tau: per-step time / best passing solver's on that step (log)"
+    )
+    fig.supylabel(
+        "fraction of steps passed within t"
+        if kind == "ecdf"
+        else "fraction of problems with ratio <= tau"
+    )
+    fig.suptitle(title)
     return fig
 
 
@@ -126,7 +214,7 @@ def _sweep_panel(ax, extra: pd.DataFrame) -> None:
         "paper's arm)"
     )
     ax.grid(True, which="major", alpha=0.3)
-    ax.legend(fontsize=7, ncol=2, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    ax.legend(fontsize=7, ncol=1, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
 
 
 def work_precision_figure(
@@ -135,6 +223,7 @@ def work_precision_figure(
     title: str,
     networks: Sequence[str] = (),
     extra: pd.DataFrame | None = None,
+    names: Sequence[str] | None = None,
 ) -> Figure:
     """Median error vs reference against median per-step solve time, one point per (solver,
     profile), a thin bar up to the max error, the profiles of one solver joined by a line;
@@ -145,6 +234,7 @@ def work_precision_figure(
     time_s, error):
     the networks' integration-step sweep on its own problems, drawn in a second panel
     below (a different measurement: time to reach each accuracy level).
+    ``names``: the solvers to draw (default every solver of ``points``).
     """
     if extra is not None and not extra.empty:
         fig, (ax, ax2) = plt.subplots(
@@ -153,6 +243,8 @@ def work_precision_figure(
         _sweep_panel(ax2, extra)
     else:
         fig, ax = plt.subplots(figsize=(9.5, 5.5), layout="constrained")
+    if names is not None:
+        points = points[points["solver"].isin(list(names))]
     names = sorted(points["solver"].unique())
     for name in names:
         d = points[points["solver"] == name].sort_values("p50_time")
@@ -182,6 +274,7 @@ def work_precision_figure(
             mec="k" if net else st["color"],
             lw=1.0,
             label=name,
+            gid=_gid(name),
         )
         if net:
             for xi, yi, prof in zip(x, y, d["profile"]):

@@ -1,0 +1,124 @@
+"""Where something went wrong: one row per job with a collision, a fallback, a false
+optimum or an unfinished outcome, each with the scenario file that reproduces it.
+
+The reproducer is, first, a file the run kept for the job (``RESULTS/reproducers/<job
+part name>.toml``) or for the scenario (``RESULTS/scenarios/<scenario>.toml``); else the
+shipped scenario file when meta.json's sha256 matches it; else the source path meta.json
+recorded. Links are relative to the report's folder when they can be.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pandas as pd
+
+import scenarios
+
+from .. import storage
+from ..meta import sha256
+from ..results import Results
+from .document import Table
+
+REPRODUCERS = "reproducers"
+SCENARIO_FILES = "scenarios"
+
+
+def reproducer(res: Results, scenario: str, job_id: str) -> Path | None:
+    """The file that reproduces ``job_id`` (see the module docstring), or None."""
+    stem = Path(storage.part_name(job_id)).stem
+    for p in (
+        res.path / REPRODUCERS / f"{stem}.toml",
+        res.path / SCENARIO_FILES / f"{scenario}.toml",
+    ):
+        if p.is_file():
+            return p
+    info = res.meta.get("scenarios", {}).get(scenario, {})
+    if scenario in scenarios.names():
+        shipped = Path(scenarios.__file__).parent / "data" / f"{scenario}.toml"
+        if shipped.is_file() and info.get("sha256") in (None, sha256(shipped)):
+            return shipped
+    src = info.get("source")
+    return Path(src) if src else None
+
+
+def _link(path: Path | None, folder: Path) -> str:
+    if path is None:
+        return "-"
+    try:
+        rel = os.path.relpath(Path(path).resolve(), Path(folder).resolve())
+    except ValueError:  # another drive
+        rel = str(path)
+    return f"`{Path(rel).as_posix()}`"
+
+
+def failure_rows(res: Results) -> pd.DataFrame:
+    """One row per job with something wrong: scenario, solver, profile, mode, job_id and
+    the counts ``collisions``, ``fallbacks``, ``false_optima`` (steps), ``outcome``."""
+    keys = ["scenario", "solver", "profile", "mode"]
+    jobs = res.jobs[keys + ["job_id", "outcome"]]
+    st = res.steps
+    fo = (
+        st[(st["status"] == "optimal") & ~st["passed"]]
+        .drop_duplicates(keys + ["step"])
+        .groupby(keys)
+        .size()
+        .rename("false_optima")
+    )
+    runs = res.runs[res.runs["mode"] == "closed_loop"].set_index(keys)[["collisions", "fallbacks"]]
+    df = jobs.set_index(keys).join(runs).join(fo).reset_index()
+    df[["collisions", "fallbacks", "false_optima"]] = (
+        df[["collisions", "fallbacks", "false_optima"]].fillna(0).astype(int)
+    )
+    bad = (
+        (df["collisions"] > 0)
+        | (df["fallbacks"] > 0)
+        | (df["false_optima"] > 0)
+        | (df["outcome"] != "done")
+    )
+    return df[bad].sort_values(keys).reset_index(drop=True)
+
+
+def failures_table(res: Results, folder: Path, anchor: str) -> Table | None:
+    """``failure_rows`` as a table with each job's reproducer file (None when none)."""
+    df = failure_rows(res)
+    if df.empty:
+        return None
+    rows = [
+        [
+            str(r.scenario),
+            str(r.solver),
+            str(r.profile),
+            str(r.mode),
+            str(r.outcome),
+            str(r.collisions),
+            str(r.fallbacks),
+            str(r.false_optima),
+            _link(reproducer(res, str(r.scenario), str(r.job_id)), folder),
+        ]
+        for r in df.itertuples()
+    ]
+    n_sc = df["scenario"].nunique()
+    return Table(
+        f"Jobs with a collision, a fallback, a false optimum or no result: {len(df)} jobs on "
+        f"{n_sc} of {len(res.scenario_names)} scenarios",
+        [
+            "scenario",
+            "solver",
+            "profile",
+            "mode",
+            "outcome",
+            "collisions",
+            "fallbacks",
+            "false optima",
+            "reproducer",
+        ],
+        rows,
+        ["l"] * 5 + ["r"] * 3 + ["l"],
+        "collisions, fallbacks: closed-loop steps; false optima: steps reported `optimal` "
+        "whose answer was outside the tolerance; reproducer: the scenario file to rerun it "
+        "with `python -m bench run --scenario FILE --solver SOLVER --profile PROFILE --out "
+        "DIR`.",
+        anchor=anchor,
+    )
