@@ -23,6 +23,8 @@ from .document import Table
 
 REPRODUCERS = "reproducers"
 SCENARIO_FILES = "scenarios"
+#: a link climbs at most this many folders, else it is absolute
+MAX_UP = 3
 
 
 def reproducer(res: Results, scenario: str, job_id: str) -> Path | None:
@@ -47,10 +49,12 @@ def _link(path: Path | None, folder: Path) -> str:
     if path is None:
         return "-"
     try:
-        rel = os.path.relpath(Path(path).resolve(), Path(folder).resolve())
+        rel = Path(os.path.relpath(Path(path).resolve(), Path(folder).resolve()))
     except ValueError:  # another drive
-        rel = str(path)
-    return f"`{Path(rel).as_posix()}`"
+        rel = Path(path)
+    if rel.parts[: MAX_UP + 1].count("..") > MAX_UP:
+        rel = Path(path).resolve()  # far away: an absolute path reads better
+    return f"`{rel.as_posix()}`"
 
 
 def failure_rows(res: Results) -> pd.DataFrame:

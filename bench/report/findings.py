@@ -123,7 +123,7 @@ def fastest(res: Results, profile: str, groups: SolverGroups, anchor: str) -> li
                 Finding(
                     f"fastest_n{n}_{profile}",
                     f"No solver passes every step at {where}.",
-                    {"n": n, "solver": None},
+                    {"n": n, "solver": None, "passing": []},
                     anchor,
                 )
             )

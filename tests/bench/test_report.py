@@ -264,3 +264,29 @@ def test_work_precision_file_is_found_and_read_as_curves(tmp_path):
     wp.drop(columns=["us_med"]).to_csv(tmp_path / "other.csv", index=False)
     with pytest.raises(ReportError, match="no column.s. us_med"):
         report.read_work_precision(tmp_path / "other.csv")
+
+
+def test_findings_first_appendix_last(built):
+    _, md = built
+    heads = re.findall(r"^## (.+)$", md, flags=re.M)
+    assert heads[0] == "Findings"
+    first_appendix = next(i for i, h in enumerate(heads) if h.startswith("Appendix"))
+    assert all(h.startswith("Appendix") for h in heads[first_appendix:])
+    assert md.index("## Findings") < md.index("Solvers at a glance") < md.index("Package versions")
+
+
+def test_focused_and_summary_only_reports(tmp_path):
+    out = tmp_path / "focus"
+    rc = cli.main(
+        ["report", str(small_run()), "--out", str(out), "--solver", "osqp", "--summary-only"]
+    )
+    assert rc == 0
+    md = (out / "report.md").read_text()
+    glance = table_starting(md_tables(md), "Solvers at a glance")
+    assert [plain(r["solver"]) for r in glance] == ["osqp"]
+    assert "**Focused report** (--solver osqp)" in md and "## Figures" not in md
+    assert not (out / "figures").exists() or not any((out / "figures").iterdir())
+    with pytest.raises(ReportError, match="--solver 'nope'"):
+        report.write_report(small_run(), tmp_path / "x", solvers=["nope"], summary_only=True)
+    with pytest.raises(ReportError, match="--family 'nope'.*case_i"):
+        report.write_report(small_run(), tmp_path / "x", families=["nope"], summary_only=True)
