@@ -194,11 +194,21 @@ class _Writer:
     def failing(self) -> None:
         res = self.res
         self.add(Heading(2, "Where something failed"))
-        t = failures.failures_table(res, self.folder, ANCHORS["failures"])
+        t = failures.scenarios_table(res, self.folder, ANCHORS["failures"])
+        if t is None:
+            self.add(
+                Para("No job collided, fell back, claimed a false optimum or failed to finish.")
+            )
+            return
+        per_job = failures.failures_table(res, self.folder)
         self.add(
-            t
-            if t is not None
-            else Para("No job collided, fell back, claimed a false optimum or failed to finish."),
+            t,
+            Details(
+                f"Every job with a fault, with its reproducer ({len(per_job.rows)} jobs)",
+                [per_job],
+            )
+            if per_job is not None
+            else None,
             tables.failed_jobs_table(res),
         )
 
@@ -309,11 +319,12 @@ class _Writer:
             )
 
     def cases(self) -> None:
-        """The paper cases (the shipped scenarios) with their figures, then every other
-        scenario where something failed; the rest only in the aggregated tables."""
+        """The paper cases (the shipped scenarios) with their figures, then the tables of
+        every other scenario with a collision, a fallback or an unfinished job; the rest
+        are in the aggregated tables (and, with false optima only, in the failures table)."""
         res = self.res
         shipped = set(scenarios_pkg.names())
-        failing = set(failures.failure_rows(res)["scenario"])
+        failing = failures.serious(res)
         quiet = []
         for base, names in res.case_groups():
             if any(n in shipped for n in names):
@@ -322,7 +333,7 @@ class _Writer:
             for n in names:
                 if n in failing:
                     self.add(Heading(2, f"Scenario {n} (something failed)"))
-                    self.scenario_tables(n)
+                    self.scenario_tables(n, figure=False)
                 else:
                     quiet.append(n)
         if quiet:
@@ -452,7 +463,7 @@ class _Writer:
         for name in names:
             self.scenario_tables(name)
 
-    def scenario_tables(self, name: str) -> None:
+    def scenario_tables(self, name: str, figure: bool = True) -> None:
         res = self.res
         for p in res.profiles:
             st = res.steps[
@@ -460,7 +471,7 @@ class _Writer:
                 & (res.steps["mode"] == "replay")
                 & (res.steps["profile"] == p)
             ]
-            if not st.empty:
+            if figure and not st.empty:
                 head = [n for n in self.headline_names(p) if n in set(st["solver"])]
                 self.figure(
                     figures.ecdf_figure(

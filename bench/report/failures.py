@@ -84,7 +84,59 @@ def failure_rows(res: Results) -> pd.DataFrame:
     return df[bad].sort_values(keys).reset_index(drop=True)
 
 
-def failures_table(res: Results, folder: Path, anchor: str) -> Table | None:
+def _solvers(d: pd.DataFrame, col: str) -> str:
+    hit = d[d[col] > 0] if col != "outcome" else d[d["outcome"] != "done"]
+    if hit.empty:
+        return "-"
+    if col == "outcome":
+        return ", ".join(f"{r.solver} ({r.mode}, {r.outcome})" for r in hit.itertuples())
+    per = hit.groupby("solver")[col].sum()
+    return ", ".join(f"{s} {int(v)}" for s, v in sorted(per.items(), key=lambda kv: -kv[1]))
+
+
+def scenarios_table(res: Results, folder: Path, anchor: str) -> Table | None:
+    """One row per scenario where something failed: the solvers that collided, fell back
+    or did not finish (by name), how many claimed false optima, and the scenario's
+    reproducer file; None when nothing failed."""
+    df = failure_rows(res)
+    if df.empty:
+        return None
+    rows = []
+    for sc, d in df.groupby("scenario", sort=False):
+        fo = d[d["false_optima"] > 0]
+        rows.append(
+            [
+                str(sc),
+                _solvers(d, "collisions"),
+                _solvers(d, "fallbacks"),
+                _solvers(d, "outcome"),
+                f"{fo['solver'].nunique()} solvers, {int(fo['false_optima'].sum())} steps"
+                if len(fo)
+                else "-",
+                _link(reproducer(res, str(sc), str(d["job_id"].iloc[0])), folder),
+            ]
+        )
+    return Table(
+        f"Scenarios where something failed: {len(rows)} of {len(res.scenario_names)}",
+        ["scenario", "collisions", "fallbacks", "not finished", "false optima", "reproducer"],
+        rows,
+        ["l"] * 6,
+        "collisions, fallbacks: closed-loop steps per solver; false optima: steps reported "
+        "`optimal` whose answer was outside the tolerance (replay and closed loop; per job in "
+        "the table below); reproducer: the scenario file, to rerun a job with `python -m bench "
+        "run --scenario FILE --solver SOLVER --profile PROFILE --out DIR`.",
+        anchor=anchor,
+    )
+
+
+def serious(res: Results) -> set[str]:
+    """Scenarios with a collision, a fallback or an unfinished job (not only false optima)."""
+    df = failure_rows(res)
+    bad = (df["collisions"] > 0) | (df["fallbacks"] > 0) | (df["outcome"] != "done")
+    return set(df.loc[bad, "scenario"])
+
+
+def failures_table(res: Results, folder: Path, anchor: str = "") -> Table | None:
     """``failure_rows`` as a table with each job's reproducer file (None when none)."""
     df = failure_rows(res)
     if df.empty:

@@ -17,6 +17,7 @@ from bench import cli, results, storage
 from bench.report import build, claims, findings, groups
 
 from .report_runs import copy_run, read_part, write_part
+from .test_report import md_tables, table_starting
 
 FALSE_OPTIMUM_STEPS = [3, 4, 5]
 
@@ -148,3 +149,8 @@ def test_summary_only_report_opens_with_the_findings_and_lists_faults(tampered, 
         ("| case_i_free", "osqp", "mid", "closed_loop"),
     }
     assert all("scenarios/data/case_i" in r for r in rows), rows
+    # and one row per scenario naming the solvers that collided, fell back, timed out
+    per_sc = table_starting(md_tables(md), "Scenarios where something failed")
+    by = {r["scenario"]: r for r in per_sc}
+    assert by["case_i"]["collisions"] == "osqp 2" and by["case_i"]["fallbacks"] == "osqp 5"
+    assert by["case_i_free"]["not finished"] == "osqp (closed_loop, timed_out)"
