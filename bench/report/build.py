@@ -113,6 +113,7 @@ class _Writer:
         self.verdicts = claims_mod.evaluate_all(self.claim_list, lambda s: res.trajectory(s))
         self.wp, self.wp_source = wp, wp_source
         self.findings: list[findings.Finding] = []
+        self._headline: dict[str, list[str]] = {}
 
     def add(self, *blocks: Block | None) -> None:
         self.blocks.extend(b for b in blocks if b is not None)
@@ -137,12 +138,15 @@ class _Writer:
     def headline_names(self, profile: str) -> list[str]:
         """The solvers of the headline figures for ``profile`` (``SolverGroups.headline``
         scored by the pooled replay SGM ratio)."""
+        if profile in self._headline:
+            return self._headline[profile]
         st = self.res.steps[
             (self.res.steps["mode"] == "replay") & (self.res.steps["profile"] == profile)
         ]
         summ = metrics.summarise_steps(pooled(st))
         score = dict(zip(summ["solver"], summ["sgm_ratio"].astype(float)))
-        return self.groups.headline(score)
+        self._headline[profile] = self.groups.headline(score)
+        return self._headline[profile]
 
     # ---------------------------------------------------------------- sections
 
@@ -324,23 +328,28 @@ class _Writer:
         are in the aggregated tables (and, with false optima only, in the failures table)."""
         res = self.res
         shipped = set(scenarios_pkg.names())
-        failing = failures.serious(res)
-        quiet = []
         for base, names in res.case_groups():
             if any(n in shipped for n in names):
                 self.case(base, names)
-                continue
-            for n in names:
-                if n in failing:
-                    self.add(Heading(2, f"Scenario {n} (something failed)"))
-                    self.scenario_tables(n, figure=False)
-                else:
-                    quiet.append(n)
-        if quiet:
+        serious = [n for n in failures.serious(res) if n not in shipped]
+        for n in serious[: failures.MAX_SECTIONS]:
+            self.add(Heading(2, f"Scenario {n}: a collision or an unfinished job"))
+            self.scenario_tables(n, figure=False)
+        others = len(res.scenario_names) - len(serious[: failures.MAX_SECTIONS])
+        others -= sum(n in shipped for n in res.scenario_names)
+        if others > 0:
             self.add(
                 Para(
-                    f"{len(quiet)} other scenarios had no failure; they are in the family and size "
-                    "tables only."
+                    f"{others} other scenarios are in the family and size tables and, where "
+                    "something failed, in [the failures table](#failing-jobs)"
+                    + (
+                        f" ({len(serious) - failures.MAX_SECTIONS} with a collision or an "
+                        "unfinished job beyond the first "
+                        f"{failures.MAX_SECTIONS} shown; `--scenario` for one)"
+                        if len(serious) > failures.MAX_SECTIONS
+                        else ""
+                    )
+                    + "."
                 )
             )
 
@@ -544,7 +553,10 @@ class _Writer:
             self.add(
                 Heading(2, "Appendix: network work-precision sweep"),
                 Para(f"From `{wp_source.name}` (written by `python -m bench work-precision`)."),
-                generic_table(f"{wp_source.name}: {len(wp)} rows", wp),
+                Details(
+                    f"Every row of {wp_source.name}",
+                    [generic_table(f"{wp_source.name}: {len(wp)} rows", wp)],
+                ),
             )
 
 

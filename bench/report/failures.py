@@ -25,6 +25,10 @@ REPRODUCERS = "reproducers"
 SCENARIO_FILES = "scenarios"
 #: a link climbs at most this many folders, else it is absolute
 MAX_UP = 3
+#: rows of the per-job fault table at most (the per-scenario table has every scenario)
+MAX_JOB_ROWS = 200
+#: sections of their own for non-paper scenarios with a collision or unfinished job
+MAX_SECTIONS = 10
 
 
 def reproducer(res: Results, scenario: str, job_id: str) -> Path | None:
@@ -129,11 +133,13 @@ def scenarios_table(res: Results, folder: Path, anchor: str) -> Table | None:
     )
 
 
-def serious(res: Results) -> set[str]:
-    """Scenarios with a collision, a fallback or an unfinished job (not only false optima)."""
+def serious(res: Results) -> list[str]:
+    """Scenarios with a collision or an unfinished job, in the run's order (fallbacks and
+    false optima are listed per scenario in ``scenarios_table``: a solver that always
+    falls back would otherwise give every scenario a section)."""
     df = failure_rows(res)
-    bad = (df["collisions"] > 0) | (df["fallbacks"] > 0) | (df["outcome"] != "done")
-    return set(df.loc[bad, "scenario"])
+    bad = set(df.loc[(df["collisions"] > 0) | (df["outcome"] != "done"), "scenario"])
+    return [s for s in res.scenario_names if s in bad]
 
 
 def failures_table(res: Results, folder: Path, anchor: str = "") -> Table | None:
@@ -141,6 +147,8 @@ def failures_table(res: Results, folder: Path, anchor: str = "") -> Table | None
     df = failure_rows(res)
     if df.empty:
         return None
+    total = len(df)
+    df = df.head(MAX_JOB_ROWS)
     rows = [
         [
             str(r.scenario),
@@ -155,10 +163,15 @@ def failures_table(res: Results, folder: Path, anchor: str = "") -> Table | None
         ]
         for r in df.itertuples()
     ]
-    n_sc = df["scenario"].nunique()
+    n_sc = failure_rows(res)["scenario"].nunique()
+    shown = (
+        f" (the first {len(df)}, by scenario; `--scenario` for the others)"
+        if total > len(df)
+        else ""
+    )
     return Table(
-        f"Jobs with a collision, a fallback, a false optimum or no result: {len(df)} jobs on "
-        f"{n_sc} of {len(res.scenario_names)} scenarios",
+        f"Jobs with a collision, a fallback, a false optimum or no result: {total} jobs on "
+        f"{n_sc} of {len(res.scenario_names)} scenarios{shown}",
         [
             "scenario",
             "solver",

@@ -116,7 +116,8 @@ def fastest(res: Results, profile: str, groups: SolverGroups, anchor: str) -> li
         summ = summ[[grp[s] != EXACT for s in summ["solver"]]]
         ok = summ[summ["passes_all"]].sort_values(["p50_time", "solver"])
         steps = int(summ["steps"].max()) if len(summ) else 0
-        where = f"n = {n} ({steps} replay steps of {', '.join(names)}; profile {profile})"
+        which = ", ".join(names) if len(names) <= MAX_NAMED // 2 else f"{len(names)} scenarios"
+        where = f"n = {n} ({steps} replay steps of {which}; profile {profile})"
         if ok.empty:
             best = None
             out.append(
@@ -284,6 +285,13 @@ def claims_held(verdicts: list[Any], anchor: str) -> Finding:
     """How many of the paper's judged claims hold on the reference-driven run."""
     held = sorted(v.claim.id for v in verdicts if v.match is True)
     failed = sorted(v.claim.id for v in verdicts if v.match is False)
+    if not held and not failed:
+        return Finding(
+            "claims",
+            "The paper's claims were not judged: their scenarios are not in this run.",
+            {"held": [], "not_held": []},
+            anchor,
+        )
     return Finding(
         "claims",
         f"The paper's reported behaviour: {len(held)} of {len(held) + len(failed)} judged "
