@@ -728,7 +728,11 @@ def write_report(
         wp_source=wp_path,
     )
     suite = res.meta.get("plan", {}).get("suite", "?")
-    flags = "".join(f" {x}" for x in selection) + (" --summary-only" if summary_only else "")
+    flags = (
+        (f" --work-precision {wp_path}" if work_precision is not None else "")
+        + "".join(f" {x}" for x in selection)
+        + (" --summary-only" if summary_only else "")
+    )
     w.add(
         Heading(1, f"Benchmark report: suite {suite}"),
         Para(
