@@ -31,13 +31,15 @@ def scenario_family(res: Results, name: str) -> str:
 
 
 def columns(res: Results) -> dict[str, list[str]]:
-    """Column label -> its scenarios: one per family, one per size, and ``all``."""
+    """Column label -> its scenarios: one per family, one per size (when there are
+    several), and ``all``."""
     out: dict[str, list[str]] = {}
     for name in res.scenario_names:
         out.setdefault(f"family {scenario_family(res, name)}", []).append(name)
     sizes = scenario_sizes(res)
-    for n in sorted(set(sizes.values())):
-        out[f"n = {n}"] = [s for s in res.scenario_names if sizes.get(s) == n]
+    if len(set(sizes.values())) > 1:  # one size: its column would repeat "all"
+        for n in sorted(set(sizes.values())):
+            out[f"n = {n}"] = [s for s in res.scenario_names if sizes.get(s) == n]
     out["all"] = list(res.scenario_names)
     return out
 

@@ -8,7 +8,7 @@ library, no network) makes tables sortable (click a header) and filterable (the 
 a table), and interactive figures zoomable (wheel, drag; double-click resets) with a
 check box per solver to hide or show its lines. Tables and figures with an ``anchor``
 can be linked to (``[text](#anchor)``). Inline markup understood in text and cells:
-``code``, **bold** and [text](#anchor) links.
+``code``, **bold** and [text](#anchor) or [text](relative/file) links (never a URL).
 """
 
 from __future__ import annotations
@@ -201,7 +201,8 @@ def _inline(text: str) -> str:
     s = html.escape(str(text), quote=False)
     s = re.sub(r"`([^`]+)`", r"<code>\1</code>", s)
     s = re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", s)
-    s = re.sub(r"\[([^\]]+)\]\((#[A-Za-z0-9_.:-]+)\)", r'<a href="\2">\1</a>', s)
+    # links to an anchor of the page or to a local file (a reproducer); never a URL
+    s = re.sub(r"\[([^\]]+)\]\(((?![a-z]+:|//)[^()\s]+)\)", r'<a href="\2">\1</a>', s)
     return s
 
 

@@ -58,7 +58,7 @@ def _link(path: Path | None, folder: Path) -> str:
         rel = Path(path)
     if rel.parts[: MAX_UP + 1].count("..") > MAX_UP:
         rel = Path(path).resolve()  # far away: an absolute path reads better
-    return f"`{rel.as_posix()}`"
+    return f"[{rel.name}]({rel.as_posix()})"
 
 
 def failure_rows(res: Results) -> pd.DataFrame:

@@ -115,7 +115,9 @@ def test_rows_sorted_and_best_marked(built):
 def test_html_is_self_contained_and_embeds_every_figure(built):
     out, md = built
     html = (out / "report.html").read_text()
-    assert not re.search(r"""(?:src|href)\s*=\s*["'](?!data:|#)""", html), "a link leaves the page"
+    # nothing is fetched: every source is embedded; links go to anchors or local files
+    assert not re.search(r"""src\s*=\s*["'](?!data:)""", html), "an image is not embedded"
+    assert not re.search(r"""href\s*=\s*["'](?:[a-z]+:|//)""", html), "a link to a URL"
     assert "http://" not in html and "https://" not in html
     figures = re.findall(r"!\[[^\]]*\]\((figures/[^)]+)\)", md)
     # a figure is an embedded image, or (solver figures) its SVG inline

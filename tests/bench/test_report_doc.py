@@ -28,4 +28,9 @@ def test_html_escapes_text_and_embeds_images(tmp_path):
     assert html.count("<script>") == 1 and "&lt;script&gt;" in html
     assert "<code>code</code>" in html and "<b>bold</b>" in html
     assert 'id="a-b"' in html and 'href="#a-b"' in html
+    links = to_html(
+        [Para("[a](#x) [b](../f.toml) [c](https://x.org/) [d](//x.org)")], "t", tmp_path
+    )
+    assert '<a href="#x">a</a>' in links and '<a href="../f.toml">b</a>' in links
+    assert 'href="https' not in links and 'href="//' not in links
     assert "data:image/png;base64," + base64.b64encode(png.read_bytes()).decode() in html
