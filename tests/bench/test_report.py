@@ -115,15 +115,28 @@ def test_rows_sorted_and_best_marked(built):
 def test_html_is_self_contained_and_embeds_every_figure(built):
     out, md = built
     html = (out / "report.html").read_text()
-    assert not re.search(r"""(?:src|href)\s*=\s*["'](?!data:|#)""", html), "a link leaves the page"
+    # nothing is fetched: every source is embedded; links go to anchors or local files
+    assert not re.search(r"""src\s*=\s*["'](?!data:)""", html), "an image is not embedded"
+    assert not re.search(r"""href\s*=\s*["'](?:[a-z]+:|//)""", html), "a link to a URL"
     assert "http://" not in html and "https://" not in html
     figures = re.findall(r"!\[[^\]]*\]\((figures/[^)]+)\)", md)
-    srcs = re.findall(r'<img [^>]*src="([^"]+)"', html)
-    assert len(srcs) == len(figures) > 0
-    for rel, src in zip(figures, srcs):
+    # a figure is an embedded image, or (solver figures) its SVG inline
+    parts = re.findall(r'<img [^>]*src="([^"]+)"|<figure class="ia"[^>]*><div class="zoom">', html)
+    assert len(parts) == len(figures) > 0
+    inline = [rel for rel, src in zip(figures, parts) if not src]
+    assert inline, "no interactive figure"
+    for rel, src in zip(figures, parts):
+        if not src:
+            continue
         kind = "gif" if rel.endswith(".gif") else "png"
         assert src.startswith(f"data:image/{kind};base64,")
         assert base64.b64decode(src.split(",", 1)[1]) == (out / rel).read_bytes()
+    # every solver line of an inline SVG is marked for the toggles, and each figure has
+    # a check box per solver it draws
+    for rel in inline:
+        svg = (out / rel).with_suffix(".svg").read_text()
+        for name in set(re.findall(r'id="solver:([^"]+)"', svg)):
+            assert f'<input type="checkbox" checked data-solver="{name}">' in html
 
 
 def test_figures_are_png_and_svg_and_gif_small(built):
@@ -253,3 +266,29 @@ def test_work_precision_file_is_found_and_read_as_curves(tmp_path):
     wp.drop(columns=["us_med"]).to_csv(tmp_path / "other.csv", index=False)
     with pytest.raises(ReportError, match="no column.s. us_med"):
         report.read_work_precision(tmp_path / "other.csv")
+
+
+def test_findings_first_appendix_last(built):
+    _, md = built
+    heads = re.findall(r"^## (.+)$", md, flags=re.M)
+    assert heads[0] == "Findings"
+    first_appendix = next(i for i, h in enumerate(heads) if h.startswith("Appendix"))
+    assert all(h.startswith("Appendix") for h in heads[first_appendix:])
+    assert md.index("## Findings") < md.index("Solvers at a glance") < md.index("Package versions")
+
+
+def test_focused_and_summary_only_reports(tmp_path):
+    out = tmp_path / "focus"
+    rc = cli.main(
+        ["report", str(small_run()), "--out", str(out), "--solver", "osqp", "--summary-only"]
+    )
+    assert rc == 0
+    md = (out / "report.md").read_text()
+    glance = table_starting(md_tables(md), "Solvers at a glance")
+    assert [plain(r["solver"]) for r in glance] == ["osqp"]
+    assert "**Focused report** (--solver osqp)" in md and "## Figures" not in md
+    assert not (out / "figures").exists() or not any((out / "figures").iterdir())
+    with pytest.raises(ReportError, match="--solver 'nope'"):
+        report.write_report(small_run(), tmp_path / "x", solvers=["nope"], summary_only=True)
+    with pytest.raises(ReportError, match="--family 'nope'.*case_i"):
+        report.write_report(small_run(), tmp_path / "x", families=["nope"], summary_only=True)
