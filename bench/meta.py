@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 import solvers
-from solvers.profiles import settings_for
+from solvers.profiles import limit_settings, limits, settings_for
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -85,6 +85,7 @@ def solver_descriptions(names: Iterable[str]) -> dict[str, Any]:
             "how": cls.how,
             "packages": list(cls.packages),
             "settings": {p: settings_for(name, p) for p in solvers.profiles()},
+            "limits": limit_settings(name) or {"none": limits().unbounded.get(name, "")},
         }
     return out
 

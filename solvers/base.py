@@ -6,6 +6,12 @@ forgets it. Subclasses implement ``_solve`` and, if they keep state, ``_reset``.
 ``solve`` never raises on a numerical failure: any exception from the library becomes a
 ``Solution`` with status ``error`` and the message in ``info``.
 
+``solve`` never passes a library's claim through unchecked: an ``optimal`` whose
+independent residuals (``solvers.kkt``) exceed the profile's tolerance becomes
+``inaccurate`` (the claim kept in ``info["claimed_status"]``, the residuals in
+``info["claim_check"]``). Every solve runs under the per-solve limits of ``profiles.toml``
+(``[limits]``); a failure that used up the time limit is reported as ``time_limit``.
+
 Every solver belongs to one family (``Solver.family``): ``"exact"`` (the reference, the
 yardstick), ``"library"`` (the adapters in ``solvers.adapters``) or ``"network"`` (the
 neural networks in ``solvers.networks``).
@@ -17,6 +23,9 @@ import time
 from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING, Any, ClassVar
 
+import numpy as np
+
+from .kkt import residuals
 from .problem import StepQP
 from .solution import Solution, Status
 
@@ -27,6 +36,7 @@ if TYPE_CHECKING:
 FAMILIES = ("exact", "library", "network")
 
 clock = time.perf_counter  # one clock for every adapter's timings
+_EPS = float(np.finfo(float).eps)
 
 
 class Solver(ABC):
@@ -73,10 +83,23 @@ class Solver(ABC):
     bare_loop: ClassVar[type[BareLoop] | None] = None
 
     def __init__(self, profile: str = "default", **settings: Any) -> None:
-        from .profiles import settings_for
+        from .profiles import get, limit_settings, settings_for
 
         self.profile = profile
-        self.settings: dict[str, Any] = {**settings_for(self.name, profile), **settings}
+        self.tolerance = get(profile).tolerance
+        bounds = limit_settings(self.name)
+        self.settings: dict[str, Any] = {
+            **bounds,
+            **settings_for(self.name, profile),
+            **settings,
+        }
+        # the effective time limit (s): the time options among the limit options, as set
+        times = [
+            float(self.settings[k])
+            for k in bounds
+            if "time" in k.lower() and isinstance(self.settings.get(k), (int, float))
+        ]
+        self.time_limit: float | None = max(times) if times else None
         self.reset()
 
     def reset(self) -> None:
@@ -110,10 +133,46 @@ class Solver(ABC):
         if not isinstance(qp, StepQP):
             raise TypeError(f"{self.name}.solve: expected a StepQP, got {type(qp).__name__}")
         try:
-            return self._solve(qp)
+            sol = self._solve(qp)
         except Exception as exc:  # a library failure is a result, not a crash
             self.reset()
             return Solution(Status.ERROR, info={"exception": f"{type(exc).__name__}: {exc}"})
+        return self._checked(qp, sol)
+
+    def _checked(self, qp: StepQP, sol: Solution) -> Solution:
+        """The library's claim held against the independent residuals (see module doc).
+
+        An ``optimal`` is kept only if the equality and bound residuals are within the
+        profile's tolerance and the stationarity residual within the tolerance times
+        ``max(1, 2 max G)`` (the gradient an error of that size in u makes); otherwise the
+        status becomes ``inaccurate``. A failure (``error`` or ``max_iter``) whose solve
+        time reached the solver's time limit becomes ``time_limit``.
+        """
+        if sol.status is Status.OPTIMAL and sol.u is not None:
+            tol = self.tolerance
+            res = residuals(qp, sol.u, active_tol=tol)
+            # the tolerance, in gradient units, plus the rounding floor of the gradient
+            # itself (2 G (u - uhat) with |uhat| ~ 1e10 carries errors of ~1e-5)
+            grad = float(np.abs(2.0 * qp.G * (sol.u - qp.uhat)).max())
+            stat_tol = tol * max(1.0, 2.0 * float(qp.G.max())) + 16 * _EPS * grad
+            if res.primal > tol or res.stationarity > stat_tol:
+                sol.info["claimed_status"] = sol.status.value
+                sol.info["claim_check"] = {
+                    "equality": res.equality,
+                    "bound": res.bound,
+                    "stationarity": res.stationarity,
+                    "tolerance": tol,
+                }
+                sol.status = Status.INACCURATE
+        elif (
+            sol.status in (Status.ERROR, Status.MAX_ITER)
+            and self.time_limit is not None
+            and sol.solve_time >= 0.95 * self.time_limit
+        ):
+            sol.info["claimed_status"] = sol.status.value
+            sol.info["reason"] = f"solve stopped at its time limit of {self.time_limit:g} s"
+            sol.status = Status.TIME_LIMIT
+        return sol
 
     @abstractmethod
     def _solve(self, qp: StepQP) -> Solution:

@@ -3,6 +3,7 @@
     from solvers.problems import feasible_problems, infeasible_problems, drifting_sequence
     for name, qp in feasible_problems(seed=0): ...      # list[(str, StepQP)]
     for name, qp in infeasible_problems(seed=0): ...    # provably infeasible
+    for name, qp in hard_problems(seed=0): ...          # tight, badly scaled, huge, pinned
     qps = drifting_sequence(seed=0, n=3, m=2, steps=40) # slowly varying, always feasible
     qps = control_sequence(seed=0)                      # drifting, with one infeasible
                                                         # step and a change of size
@@ -41,6 +42,8 @@ __all__ = [
     "feasible_problems",
     "generic_problems",
     "generic_qp",
+    "hard_problems",
+    "HIGHS_CYCLING",
     "infeasible_problems",
     "paper_problems",
     "paper_qp",
@@ -215,6 +218,139 @@ def infeasible_problems(seed: int = 0) -> list[tuple[str, StepQP]]:
         ("n3_pinned_inconsistent", _pinned_inconsistent(rng, 3)),
         ("n7_eq_outside_box", _sum_beyond_box(rng, 7)),
     ]
+
+
+#: A feasible problem (tight bounds, weights over 1e-2..1e-1 with one at 8e-3) on which
+#: HiGHS 1.16's QP solver cycles for minutes through every front end; OSQP and DAQP solve
+#: it at once (issue 10's reproducer).
+HIGHS_CYCLING = StepQP(
+    G=np.array(
+        [
+            0.07173393773008382,
+            0.11703151500955755,
+            0.34262597488216817,
+            0.00835857478019875,
+            0.0092856171939285,
+        ]
+    ),
+    uhat=np.array([0.0, 0.0, 0.0, 4.153542322310145, 0.0]),
+    A=np.array(
+        [
+            [
+                -3.239709603814082,
+                -3.0538508377894784,
+                -4.029102325112913,
+                -2.731668554357597,
+                -1.878992655907682,
+            ],
+            [
+                0.23536425892065826,
+                -0.7283122173644957,
+                -1.0088976133392946,
+                -1.4642926414381787,
+                -0.07606904931903398,
+            ],
+        ]
+    ),
+    b=np.array([4.91618372458915, 0.0]),
+    lb=np.array(
+        [
+            -0.3443009581314892,
+            -0.25692521218409636,
+            -0.11678498272130204,
+            -0.24154877576620323,
+            -1.7061916061389568,
+        ]
+    ),
+    ub=np.array(
+        [
+            0.3443009581314892,
+            0.25692521218409636,
+            0.11678498272130204,
+            0.24154877576620323,
+            1.7061916061389568,
+        ]
+    ),
+)
+
+
+def _tight(rng: np.random.Generator, n: int, m: int, slack: float) -> StepQP:
+    """Feasible with little room: b = A u0 where u0 lies ``slack`` of the width inside one
+    face of the box, and uhat far outside (so the optimum sits on the boundary)."""
+    lb, ub = _box(rng, n)
+    A = rng.normal(size=(m, n))
+    u0 = ub - slack * (ub - lb)
+    return StepQP(
+        G=rng.uniform(0.001, 16.0, n), uhat=6.0 * rng.normal(size=n), A=A, b=A @ u0, lb=lb, ub=ub
+    )
+
+
+def _pinned(rng: np.random.Generator, n: int, m: int, k: int) -> StepQP:
+    """``k`` variables pinned (lb == ub), the rest free in the box; feasible."""
+    lb, ub = _box(rng, n)
+    u0 = _inside(rng, lb, ub)
+    idx = rng.choice(n, size=k, replace=False)
+    lb[idx] = ub[idx] = u0[idx]
+    A = rng.normal(size=(m, n))
+    return StepQP(
+        G=rng.uniform(0.1, 10.0, n), uhat=3 * rng.normal(size=n), A=A, b=A @ u0, lb=lb, ub=ub
+    )
+
+
+def _huge_target(rng: np.random.Generator, n: int, m: int, magnitude: float) -> StepQP:
+    """uhat of size ``magnitude`` (e.g. 1e10) with the usual box: the optimum is on the
+    boundary, and an equality residual must be judged absolutely, not relative to uhat."""
+    qp = _random(rng, n, m)
+    uhat = magnitude * rng.choice([-1.0, 1.0], n) * rng.uniform(0.5, 1.0, n)
+    return StepQP(G=qp.G, uhat=uhat, A=qp.A, b=qp.b, lb=qp.lb, ub=qp.ub)
+
+
+def hard_problems(seed: int = 0) -> list[tuple[str, StepQP]]:
+    """Named feasible problems that break claims: tight, badly scaled, pinned, huge.
+
+    Parameters
+    ----------
+    seed : int
+        Seed; the same seed gives the same problems.
+
+    Returns
+    -------
+    list of (str, StepQP)
+        (name, problem) pairs, every one feasible with a unique optimum: ``*_tight``
+        (the feasible set a sliver 1e-3 of the box wide near one face), ``*_weights_1e3``
+        / ``*_weights_1e5`` (G log-spaced over 1e-3..1e3 / 1e-5..1e5, uhat far out),
+        ``*_pinned`` (most variables lb == ub), ``*_duplicated_rows`` (every row twice),
+        ``*_huge_uhat`` (|uhat| ~ 1e6 and 1e10), ``n5_highs_cycling`` (``HIGHS_CYCLING``).
+    """
+    rng = np.random.default_rng([seed, 3])
+    out: list[tuple[str, StepQP]] = []
+    out.append(("n3_tight", _tight(rng, 3, 2, 1e-3)))
+    out.append(("n7_tight", _tight(rng, 7, 3, 1e-3)))
+    for n in (3, 7):
+        for span in (3, 5):
+            qp = _random(rng, n, 2, uhat_scale=5.0, G=np.logspace(-span, span, n))
+            out.append((f"n{n}_weights_1e{span}", qp))
+    out.append(("n3_pinned", _pinned(rng, 3, 2, 1)))
+    out.append(("n7_pinned", _pinned(rng, 7, 2, 5)))
+    qp = _random(rng, 5, 2)
+    out.append(
+        (
+            "n5_duplicated_rows",
+            StepQP(
+                G=qp.G,
+                uhat=qp.uhat,
+                A=np.vstack([qp.A, qp.A]),
+                b=np.concatenate([qp.b, qp.b]),
+                lb=qp.lb,
+                ub=qp.ub,
+            ),
+        )
+    )
+    out.append(("n3_huge_uhat_1e6", _huge_target(rng, 3, 2, 1e6)))
+    out.append(("n3_huge_uhat_1e10", _huge_target(rng, 3, 2, 1e10)))
+    out.append(("n7_huge_uhat_1e10", _huge_target(rng, 7, 2, 1e10)))
+    out.append(("n5_highs_cycling", HIGHS_CYCLING))
+    return out
 
 
 def drifting_sequence(

@@ -25,6 +25,66 @@ class Profile:
     description: str
 
 
+@dataclass(frozen=True)
+class Limits:
+    """Per-solve limits applied under every profile (``[limits]`` in ``profiles.toml``).
+
+    Attributes
+    ----------
+    solve_time_s : float
+        The time limit of one solve (s).
+    options : dict
+        Solver name -> the library's own options that impose it.
+    unbounded : dict
+        Solver name -> what bounds a solver with no time option (one line).
+    """
+
+    solve_time_s: float
+    options: dict[str, dict[str, Any]]
+    unbounded: dict[str, str]
+
+
+def _limits(path: Path, entry: Any) -> Limits:
+    if not isinstance(entry, dict):
+        raise ProfileError(f"{path}: limits must be a table, got {entry!r}")
+    extra = set(entry) - {"solve_time_s", "solver", "none"}
+    if extra:
+        raise ProfileError(
+            f"{path}: limits: unknown key(s) {sorted(extra)}; valid: solve_time_s, solver, none"
+        )
+    t = entry.get("solve_time_s")
+    if isinstance(t, bool) or not isinstance(t, (int, float)) or not (0 < t < math.inf):
+        raise ProfileError(f"{path}: limits.solve_time_s must be a positive number, got {t!r}")
+    options = entry.get("solver", {})
+    unbounded = entry.get("none", {})
+    for name, opts in options.items():
+        if not isinstance(opts, dict) or not opts:
+            raise ProfileError(f"{path}: limits.solver.{name} must be a non-empty table")
+        if name in unbounded:
+            raise ProfileError(f"{path}: limits: {name!r} is in both limits.solver and limits.none")
+    for name, why in unbounded.items():
+        if not isinstance(why, str) or not why.strip():
+            raise ProfileError(f"{path}: limits.none.{name} must be a one-line reason")
+    return Limits(float(t), {k: dict(v) for k, v in options.items()}, dict(unbounded))
+
+
+@lru_cache(maxsize=None)
+def limits(path: Path = PROFILES_FILE) -> Limits:
+    """The per-solve limits of ``profiles.toml`` (validated)."""
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ProfileError(f"{path}: not valid TOML: {exc}") from exc
+    if "limits" not in data:
+        raise ProfileError(f"{path}: the [limits] table is missing")
+    return _limits(path, data["limits"])
+
+
+def limit_settings(solver: str) -> dict[str, Any]:
+    """The library options that bound one solve of ``solver`` (empty: it has none)."""
+    return dict(limits().options.get(solver, {}))
+
+
 @lru_cache(maxsize=None)
 def _load(
     path: Path = PROFILES_FILE,
@@ -33,10 +93,10 @@ def _load(
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ProfileError(f"{path}: not valid TOML: {exc}") from exc
-    unknown = set(data) - {"profiles", "solver"}
+    unknown = set(data) - {"profiles", "solver", "limits"}
     if unknown:
         raise ProfileError(
-            f"{path}: unknown top-level key(s) {sorted(unknown)}; valid: profiles, solver"
+            f"{path}: unknown top-level key(s) {sorted(unknown)}; valid: profiles, solver, limits"
         )
     profiles: dict[str, Profile] = {}
     for name, entry in data.get("profiles", {}).items():

@@ -48,12 +48,25 @@ def solve_on_active_set(
         d = 1.0 / np.sqrt(qp.G[free])
         y, *_ = np.linalg.lstsq(Af * d, r - Af @ uh, rcond=None)
         u[free] = uh + d * y
+        # one refinement step: with |uhat| >> |u| the sum above cancels; the correction
+        # (in the G-weighted row space, so stationarity is kept) restores A u = b
+        z, *_ = np.linalg.lstsq(Af * d, r - Af @ u[free], rcond=None)
+        u[free] += d * z
     eq = float(np.max(np.abs(qp.A @ u - qp.b))) if qp.m else 0.0
     return u, eq
 
 
 def _scale(qp: StepQP) -> float:
+    """Magnitude of the data (uhat included): the scale of the cost gradient."""
     finite = np.concatenate([qp.b, qp.lb[np.isfinite(qp.lb)], qp.ub[np.isfinite(qp.ub)], qp.uhat])
+    return max(1.0, float(np.max(np.abs(finite), initial=0.0)))
+
+
+def _primal_scale(qp: StepQP) -> float:
+    """Magnitude of what a residual of ``A u = b``, ``lb <= u <= ub`` is made of, uhat
+    excluded: a target of 1e10 must not loosen the feasibility test to 1 (issue 10). A
+    candidate far from the box adds its own ``|A| |u|`` (see ``enumerate_active_sets``)."""
+    finite = np.concatenate([qp.b, qp.lb[np.isfinite(qp.lb)], qp.ub[np.isfinite(qp.ub)]])
     return max(1.0, float(np.max(np.abs(finite), initial=0.0)))
 
 
@@ -87,14 +100,20 @@ def enumerate_active_sets(qp: StepQP, feas_tol: float) -> tuple[np.ndarray | Non
         d = 1.0 / np.sqrt(qp.G)
         r = qp.b - u @ qp.A.T  # (K, m)
         M = qp.A[None, :, :] * np.where(fixed, 0.0, d)[:, None, :]  # (K, m, n): A_f D
-        y = np.einsum("knm,km->kn", np.linalg.pinv(M), r)
+        pinv = np.linalg.pinv(M)
+        y = np.einsum("knm,km->kn", pinv, r)
         u = np.where(fixed, values, qp.uhat + d * y)
+        # one refinement step (as in solve_on_active_set): restores A u = b where a huge
+        # uhat made the sum above cancel
+        z = np.einsum("knm,km->kn", pinv, qp.b - u @ qp.A.T)
+        u = np.where(fixed, values, u + d * z)
         eq = np.abs(u @ qp.A.T - qp.b).max(axis=1)
+        # a candidate far outside the box rounds at its own magnitude
+        eq_tol = np.maximum(feas_tol, 1e-10 * np.abs(qp.A).max() * np.abs(u).max(axis=1))
     else:
         eq = np.zeros(len(S))
-    ok = (
-        (eq <= feas_tol) & (u >= qp.lb - feas_tol).all(axis=1) & (u <= qp.ub + feas_tol).all(axis=1)
-    )
+        eq_tol = np.full(len(S), feas_tol)
+    ok = (eq <= eq_tol) & (u >= qp.lb - feas_tol).all(axis=1) & (u <= qp.ub + feas_tol).all(axis=1)
     info = {"method": "enumeration", "active_sets_tried": int(len(S))}
     if not ok.any():
         return None, info
@@ -118,7 +137,7 @@ class ReferenceSolver(Solver):
     def _solve(self, qp: StepQP) -> Solution:
         enumerate_up_to = int(self.settings.get("enumerate_up_to", 8))
         kkt_tol = float(self.settings.get("kkt_tol", 1e-9))
-        feas_tol = 1e-10 * _scale(qp)
+        feas_tol = 1e-10 * _primal_scale(qp)
         t0 = clock()
         if qp.n <= enumerate_up_to:
             u, info = enumerate_active_sets(qp, feas_tol)
@@ -137,7 +156,8 @@ class ReferenceSolver(Solver):
             "stationarity": res.stationarity,
         }
         scale = _scale(qp) * max(1.0, float(np.max(qp.G)))
-        if res.primal > kkt_tol * _scale(qp) or res.stationarity > kkt_tol * scale:
+        primal = _primal_scale(qp) * max(1.0, float(np.abs(qp.A).max(initial=0.0)))
+        if res.primal > kkt_tol * primal or res.stationarity > kkt_tol * scale:
             info["reason"] = "KKT check failed"
             return Solution(Status.ERROR, solve_time=elapsed, info=info)
         return Solution(
