@@ -17,7 +17,7 @@ import pandas as pd
 
 import solvers
 
-from . import metrics, storage
+from . import metrics, results_folder, storage
 from .errors import ReportError
 from .meta import sha256
 
@@ -147,10 +147,23 @@ def read_results(path: Path | str) -> Results:
         meta = json.loads((path / "meta.json").read_text())
     except (OSError, ValueError) as exc:
         raise ReportError(f"{path}/meta.json: unreadable ({exc})") from None
-    tables = {
-        name: storage.read_table(path, name)
-        for name in (storage.JOBS, storage.STEPS, storage.TRAJECTORIES, storage.RUNS)
-    }
+    try:
+        ledger = storage.Ledger(path)
+        damage = results_folder.verify(path, ledger)
+    except storage.StorageError as exc:
+        raise ReportError(str(exc)) from None
+    if damage:
+        raise ReportError(
+            f"{path}: {len(damage)} part(s) missing or damaged: {results_folder.describe(damage)}"
+            f"; finish it with `python -m bench run --resume --out {path}`"
+        )
+    keys = results_folder.done_keys(ledger)
+    try:
+        tables = {storage.JOBS: storage.read_table(path, storage.JOBS)}
+        for name in (storage.STEPS, storage.TRAJECTORIES, storage.RUNS):
+            tables[name] = storage.read_table(path, name, keys=keys)
+    except Exception as exc:  # a part that changed under us, a foreign file
+        raise ReportError(f"{path}: unreadable results ({type(exc).__name__}: {exc})") from None
     return Results(
         path,
         meta,

@@ -21,6 +21,7 @@ ledger rows ``timing = false`` (accuracy only).
 from __future__ import annotations
 
 import gc
+import json
 import multiprocessing as mp
 import multiprocessing.connection as mpc
 import os
@@ -37,7 +38,7 @@ import numpy as np
 import solvers
 from solvers import Solution, Status, StepQP
 
-from . import meta, storage, worker
+from . import lock, meta, results_folder, storage, worker
 from .errors import RunError
 from .rows import job_row, problem_rows, run_row, trajectory_frame
 from .suites import Job
@@ -95,7 +96,7 @@ def prepare_out_dir(out: Path, resume: bool) -> None:
             raise RunError(
                 f"--resume: {out} has no meta.json (not a results folder of `bench run`)"
             )
-    elif out.exists() and any(out.iterdir()):
+    elif out.exists() and any(p.name != lock.LOCK_NAME for p in out.iterdir()):
         raise RunError(
             f"--out {out} exists and is not empty; pass --resume to finish it, or choose another "
             "folder"
@@ -286,6 +287,7 @@ class Runner:
         self.resume = resume
         self._log = log
         self.sequences: dict[str, worker.QPSequence] = {}
+        self._rebuild: set[str] = set()  # scenarios whose replay source --resume remakes
         self.ctx = mp.get_context("fork")
 
     # -- logging / progress
@@ -469,30 +471,32 @@ class Runner:
         assert job is not None, "a slot finishes only the job it runs"
         wall = time.monotonic() - slot.started
         slot.job = None
+        counts: dict[str, int] = {}
         if payload is not None:
-            key = job.job_id
-            storage.write_part(self.out, storage.STEPS, key, payload.steps)
-            for name, df in (
-                (storage.PROBLEMS, payload.problems),
-                (storage.TRAJECTORIES, payload.trajectories),
-                (storage.RUNS, payload.runs),
-            ):
-                if df is not None:
-                    storage.write_part(self.out, name, key, df)
+            counts = storage.write_job_parts(
+                self.out,
+                job.job_id,
+                {
+                    storage.STEPS: payload.steps,
+                    storage.PROBLEMS: payload.problems,
+                    storage.TRAJECTORIES: payload.trajectories,
+                    storage.RUNS: payload.runs,
+                },
+            )
         else:
             storage.drop_parts(self.out, job.job_id)
-        ledger.add(
-            job_row(
-                job,
-                outcome,
-                message,
-                wall,
-                repeats=payload.repeats if payload is not None else 0,
-                worker_pid=pid,
-                timing=self.opts.parallel == 1,
-                finished=meta.utc_now(),
-            )
+        row = job_row(
+            job,
+            outcome,
+            message,
+            wall,
+            repeats=payload.repeats if payload is not None else 0,
+            worker_pid=pid,
+            timing=self.opts.parallel == 1,
+            finished=meta.utc_now(),
         )
+        row["parts"] = json.dumps(counts, sort_keys=True)
+        ledger.add(row)
         result.outcomes[outcome] = result.outcomes.get(outcome, 0) + 1
         first = message.strip().splitlines()[-1] if message.strip() else ""
         if outcome != "done":
@@ -527,17 +531,45 @@ class Runner:
             When the folder cannot be used: not empty without resume, no meta.json on
             resume, not writable, or a plan or scenario that differs from the stored one.
         """
+        with lock.FolderLock(self.out):  # one writer per folder (RunError if taken)
+            return self._run()
+
+    def _repair(self, ledger: storage.Ledger) -> None:
+        """``--resume``: forget the finished jobs whose parts are missing or damaged (and
+        drop their parts, and a damaged replay source), naming each, so they run again."""
+        try:
+            damage = results_folder.verify(self.out, ledger)
+        except storage.StorageError as exc:
+            raise RunError(f"--resume: {exc}") from None
+        for key in dict.fromkeys(d.key for d in damage):
+            what = "; ".join(str(d) for d in damage if d.key == key)
+            self.log(f"--resume: redoing {what}")
+            storage.drop_parts(self.out, key)
+            if any(d.source for d in damage if d.key == key):
+                # rebuilt below (the reference's closed loop is deterministic: the same QPs)
+                self._rebuild.update(
+                    j.scenario for j in self.jobs if storage.source_key(j.scenario) == key
+                )
+            else:
+                ledger.remove(key)
+
+    def _run(self) -> RunResult:
         t0 = time.monotonic()
         prepare_out_dir(self.out, self.resume)
         m = self._write_meta_start()
-        ledger = storage.Ledger(self.out)
+        try:
+            ledger = storage.Ledger(self.out)
+        except storage.StorageError as exc:
+            raise RunError(str(exc)) from None
+        if self.resume:
+            self._repair(ledger)
         done = ledger.done_ids()
         pending = [j for j in self.jobs if j.job_id not in done]
         result = RunResult(self.out, planned=len(self.jobs), skipped=len(self.jobs) - len(pending))
         slots: list[_Slot] = []
         old_term = signal.signal(signal.SIGTERM, _raise_interrupt)
         try:
-            for name in dict.fromkeys(j.scenario for j in pending):
+            for name in dict.fromkeys([j.scenario for j in pending] + sorted(self._rebuild)):
                 self._sequence(name)
             self._open_bar(len(self.jobs), result.skipped)
             # Everything the parent holds (imports, sequences) goes to the permanent

@@ -12,9 +12,9 @@ column sets that differ between parts (trajectories of robots with different joi
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
-import re
 import tempfile
 from pathlib import Path
 from typing import Any, Callable
@@ -22,6 +22,18 @@ from typing import Any, Callable
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from .errors import BenchError
+
+
+class StorageError(BenchError, ValueError):
+    """A results folder (or one of its files) that cannot be read as written."""
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0][:200] if text else ""
+
 
 JOBS = "jobs"
 STEPS = "steps"
@@ -51,6 +63,7 @@ SCHEMAS: dict[str, pa.Schema] = {
             ("worker_pid", pa.int64()),
             ("timing", pa.bool_()),
             ("finished", _str),
+            ("parts", _str),
         ]
     ),
     STEPS: pa.schema(
@@ -124,10 +137,30 @@ REFERENCE = "reference"
 REFERENCE_PROFILE = "default"
 
 
+#: characters a part name keeps as they are; every other character (``~`` included) is
+#: written as ``~XX`` per UTF-8 byte, so distinct keys never share a name
+_KEEP = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_=+")
+#: longest encoded stem kept whole; a longer one is cut and ends in a hash of the key
+_MAX_STEM = 180
+
+
 def part_name(key: str) -> str:
-    """File name of the part for ``key`` (a job id such as ``case_i/osqp/mid/replay``)."""
-    safe = re.sub(r"[^A-Za-z0-9_.=+-]", "_", key.replace("/", "__"))
-    return f"{safe}.parquet"
+    """File name of the part for ``key`` (a job id such as ``case_i/osqp/mid/replay``).
+
+    Injective and safe: ``/``, ``.``, spaces, ``~`` and every non-ASCII character are
+    escaped as ``~XX`` (UTF-8 bytes), so ``my case`` and ``my_case`` get different parts; a
+    leading ``_`` is escaped too (pyarrow skips names beginning with ``_`` or ``.``), and a
+    name longer than the file system allows is cut and suffixed with a SHA-256 of the key.
+    """
+    stem = "".join(
+        ch if ch in _KEEP else "".join(f"~{b:02X}" for b in ch.encode("utf-8")) for ch in key
+    )
+    if stem.startswith("_"):
+        stem = "~5F" + stem[1:]
+    if len(stem) > _MAX_STEM:
+        digest = hashlib.sha256(key.encode("utf-8")).hexdigest()[:24]
+        stem = f"{stem[:_MAX_STEM]}~h{digest}"
+    return f"{stem}.parquet"
 
 
 def part_path(results_dir: Path | str, name: str, key: str) -> Path:
@@ -216,6 +249,20 @@ def write_part(results_dir: Path, name: str, key: str, df: pd.DataFrame) -> Path
     return path
 
 
+def write_job_parts(
+    results_dir: Path, key: str, tables: dict[str, pd.DataFrame | None]
+) -> dict[str, int]:
+    """Write one job's parts (tables whose frame is None are skipped) and return the row
+    count of each written part: what the ledger's ``parts`` column records, so that
+    ``bench.results_folder.verify`` can tell a missing or truncated part."""
+    counts: dict[str, int] = {}
+    for name, df in tables.items():
+        if df is not None:
+            write_part(results_dir, name, key, df)
+            counts[name] = int(len(df))
+    return counts
+
+
 def has_part(results_dir: Path, name: str, key: str) -> bool:
     return part_path(results_dir, name, key).is_file()
 
@@ -233,21 +280,26 @@ def drop_parts(results_dir: Path | str, key: str) -> None:
             path.unlink()
 
 
-def read_table(results_dir: Path | str, name: str) -> pd.DataFrame:
+def read_table(results_dir: Path | str, name: str, keys: list[str] | None = None) -> pd.DataFrame:
     """Read table ``name`` (a single file or a folder of parts) as one DataFrame.
 
     Parts whose column sets differ are unified (missing columns become null). A table
-    that was never written reads as an empty frame with its schema's columns.
+    that was never written reads as an empty frame with its schema's columns. With
+    ``keys``, only those keys' parts are read (absent ones skipped): the ledger's jobs,
+    so that a part a killed run left behind is never mixed in.
     """
     path = Path(results_dir) / f"{name}.parquet"
     if path.is_file():
         return pq.read_table(path).to_pandas()
     if path.is_dir():
-        files = sorted(
-            p
-            for p in path.iterdir()
-            if p.suffix == ".parquet" and not p.name.startswith((".", "_"))
-        )
+        if keys is not None:
+            files = [p for p in (path / part_name(k) for k in keys) if p.is_file()]
+        else:
+            files = sorted(
+                p
+                for p in path.iterdir()
+                if p.suffix == ".parquet" and not p.name.startswith((".", "_"))
+            )
         if files:
             tables = [pq.read_table(p) for p in files]
             return pa.concat_tables(tables, promote_options="default").to_pandas()
@@ -266,13 +318,30 @@ class Ledger:
         self.path = Path(results_dir) / f"{JOBS}.parquet"
         self.rows: list[dict[str, Any]] = []
         if self.path.exists():
-            df = pq.read_table(self.path).to_pandas()
+            try:
+                df = pq.read_table(self.path).to_pandas()
+            except Exception as exc:  # garbage, truncated, not parquet: one line, no traceback
+                raise StorageError(
+                    f"{self.path}: unreadable ledger ({type(exc).__name__}: {_first_line(exc)})"
+                ) from None
+            missing = [c for c in ("job_id", "outcome") if c not in df.columns]
+            if missing:
+                raise StorageError(
+                    f"{self.path}: not a ledger of `bench run` (no column(s) {missing})"
+                )
+            if "parts" not in df.columns:  # written before row counts were recorded
+                df["parts"] = None
             # Keep the last row of a job should a file ever hold two (it cannot, by design).
             df = df.drop_duplicates("job_id", keep="last")
             self.rows = df.to_dict("records")
 
     def done_ids(self) -> set[str]:
         return {r["job_id"] for r in self.rows}
+
+    def remove(self, job_id: str) -> None:
+        """Forget a job (its parts are damaged: ``--resume`` redoes it)."""
+        self.rows = [r for r in self.rows if r["job_id"] != job_id]
+        self.write()
 
     def add(self, row: dict[str, Any]) -> None:
         if row["outcome"] not in OUTCOMES:

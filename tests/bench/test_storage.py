@@ -7,6 +7,8 @@ import math
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bench import storage
 
@@ -78,8 +80,8 @@ def test_parts_are_atomic_and_read_back_as_one_table(tmp_path):
     storage.write_part(tmp_path, "steps", "s/a/mid/replay", steps)  # rewrite: replaces
     folder = tmp_path / "steps.parquet"
     assert sorted(p.name for p in folder.iterdir()) == [
-        "s__a__mid__replay.parquet",
-        "s__b__mid__replay.parquet",
+        storage.part_name("s/a/mid/replay"),
+        storage.part_name("s/b/mid/replay"),
     ]
     via_pandas = pd.read_parquet(folder)
     via_storage = storage.read_table(tmp_path, "steps")
@@ -121,6 +123,21 @@ def test_unwritten_table_reads_empty_with_schema(tmp_path):
 def test_part_names_are_safe():
     assert (
         storage.part_name("case_i/qpsolvers-daqp/mid/replay")
-        == "case_i__qpsolvers-daqp__mid__replay.parquet"
+        == "case_i~2Fqpsolvers-daqp~2Fmid~2Freplay.parquet"
     )
     assert "/" not in storage.part_name("a b/c:d/e/f")
+    # issue 10: names that collapsed to one part, or that pyarrow would skip
+    names = ["my case/x/mid/replay", "my_case/x/mid/replay", "my~20case/x/mid/replay"]
+    assert len({storage.part_name(k) for k in names}) == 3
+    for key in ("_hidden/x/mid/replay", ".dot/x/mid/replay", "../up/x/mid/replay"):
+        name = storage.part_name(key)
+        assert not name.startswith(("_", ".")) and "/" not in name and ".." not in name[:-8]
+
+
+@given(st.text(min_size=1, max_size=300), st.text(min_size=1, max_size=300))
+@settings(max_examples=200, deadline=None)
+def test_part_names_are_injective_and_fit_a_file_system(a, b):
+    na, nb = storage.part_name(a), storage.part_name(b)
+    assert (na == nb) == (a == b)
+    assert len(na.encode()) <= 255 and "/" not in na and "\x00" not in na
+    assert not na.startswith(("_", ".")) and na.endswith(".parquet")
