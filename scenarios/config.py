@@ -9,6 +9,7 @@ Every problem is reported as ``ScenarioError`` naming the file, the key and the 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -17,7 +18,7 @@ import numpy as np
 
 from .errors import ScenarioError
 from .fuzzy import load_rules
-from .geometry import Circle
+from .geometry import Circle, link_clearances
 from .kinematics import PlanarArm
 from .step_problem import Limits
 from .toml_files import read_toml
@@ -25,6 +26,18 @@ from .weighting import POLICIES, WeightingSettings
 
 DATA_DIR = Path(__file__).with_name("data")
 FALLBACKS = ("least_squares", "brake")  # see scenarios/simulation.py
+
+# Documented maxima (docs/ARCHITECTURE.md, "Adding a scenario"): beyond them a run would
+# take hours or its numbers lose meaning, so a file asking for more is refused.
+MAX_STEPS = 100_000  # control steps per scenario (duration_s / step_s)
+MAX_LINKS = 20  # links of the arm
+MAX_OBSTACLES = 64  # obstacles
+MAX_BASE_DEPTH = 8  # files in a chain of `base`
+MAX_MAGNITUDE = 1e9  # any number in a scenario file, in its file units (mm, deg, s)
+#: range of control.equality_unit_mm: the length unit of the QP rows (1 mm in the paper)
+EQUALITY_UNIT_MM = (1e-3, 1e3)
+#: a scenario's name: it names results parts, figures and report sections
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9 _.+=-]{0,63}")
 
 # Every key a scenario may hold: section -> {key: kind}. kind: "num", "str", "list" (of
 # numbers), "table-list" for obstacles.
@@ -63,6 +76,8 @@ SCHEMA: dict[str, dict[str, str]] = {
     },
 }
 OBSTACLE_KEYS = {"centre_mm": "list", "radius_mm": "num"}
+#: the top-level tables of a rule file (scenarios.fuzzy.load_rules)
+RULE_TABLES = frozenset({"input", "output", "rules", "description", "name"})
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,13 +129,17 @@ def names() -> list[str]:
 
 
 def _resolve(name_or_path: str | Path, relative_to: Path | None = None) -> Path:
+    """A shipped name, or a path: relative to ``relative_to`` (the file that names it) when
+    given, never to the current folder; a path named from a file must end in ``.toml``."""
     p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
-        if not p.is_absolute() and relative_to is not None and not p.exists():
-            p = relative_to / p
-        return p
     shipped = DATA_DIR / f"{name_or_path}.toml"
-    if shipped.exists():
+    is_shipped = bool(NAME_PATTERN.fullmatch(str(name_or_path))) and shipped.exists()
+    if relative_to is not None:
+        if p.suffix == ".toml":
+            return p if p.is_absolute() else relative_to / p
+    elif p.suffix == ".toml" or (p.exists() and not is_shipped):
+        return p
+    if is_shipped:
         return shipped
     raise ScenarioError(
         name_or_path,
@@ -131,13 +150,25 @@ def _resolve(name_or_path: str | Path, relative_to: Path | None = None) -> Path:
 
 
 def _read(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
-    if path in seen:
+    if path.resolve() in seen:
         raise ScenarioError(path, "base", str(path), "no cycle of base files")
+    if len(seen) >= MAX_BASE_DEPTH:
+        raise ScenarioError(path, "base", str(path), f"a chain of at most {MAX_BASE_DEPTH} files")
     data = read_toml(path)
-    _check_keys(path, data)
+    if seen:  # a base file: must be a scenario file; its contents are never echoed
+        try:
+            _check_keys(path, data)
+        except ScenarioError as exc:
+            raise ScenarioError(
+                seen[-1], "base", str(path), "a scenario file (this one holds other keys)"
+            ) from None
+    else:
+        _check_keys(path, data)
     if "base" not in data:
         return data
-    parent = _read(_resolve(data["base"], path.parent), seen + (path,))
+    parent = _read(_resolve(data["base"], path.parent), seen + (path.resolve(),))
+    # the name is the file's own: an inheriting file without one is named after its file
+    parent = {k: v for k, v in parent.items() if k != "name"}
     merged: dict[str, Any] = {k: (dict(v) if isinstance(v, dict) else v) for k, v in parent.items()}
     for key, value in data.items():
         if key == "base":
@@ -174,17 +205,36 @@ def _check_keys(path: Path, data: dict[str, Any]) -> None:
 
 def _check_kind(path: Path, key: str, value: Any, kind: str) -> None:
     def finite(v: Any) -> bool:
-        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        # compared, not converted: a 400-digit TOML integer must not overflow a float
+        return (
+            isinstance(v, (int, float))
+            and not isinstance(v, bool)
+            and -MAX_MAGNITUDE <= v <= MAX_MAGNITUDE
+        )
 
     if kind == "num" and not finite(value):
-        raise ScenarioError(path, key, value, "a finite number")
+        raise ScenarioError(path, key, value, f"a finite number of magnitude <= {MAX_MAGNITUDE:g}")
     if kind == "str" and not isinstance(value, str):
         raise ScenarioError(path, key, value, "a string")
-    if kind == "list" and not (isinstance(value, list) and value and all(finite(v) for v in value)):
-        raise ScenarioError(path, key, value, "a non-empty list of finite numbers")
+    if kind == "list" and not (
+        isinstance(value, list)
+        and 0 < len(value) <= 4 * MAX_LINKS
+        and all(finite(v) for v in value)
+    ):
+        raise ScenarioError(
+            path,
+            key,
+            value,
+            f"a non-empty list (at most {4 * MAX_LINKS}) of finite numbers of magnitude "
+            f"<= {MAX_MAGNITUDE:g}",
+        )
     if kind == "table-list":
         if not isinstance(value, list) or not all(isinstance(o, dict) for o in value):
             raise ScenarioError(path, key, value, "a list of [[obstacles]] tables")
+        if len(value) > MAX_OBSTACLES:
+            raise ScenarioError(
+                path, key, f"{len(value)} obstacles", f"at most {MAX_OBSTACLES} obstacles"
+            )
         for i, obs in enumerate(value):
             for sub, sval in obs.items():
                 if sub not in OBSTACLE_KEYS:
@@ -251,6 +301,10 @@ def load(name_or_path: str | Path) -> Scenario:
             data["robot"]["link_lengths_mm"],
             "at least 2 lengths, each > 0",
         )
+    if lengths.shape[0] > MAX_LINKS:
+        raise ScenarioError(
+            path, "robot.link_lengths_mm", f"{lengths.shape[0]} links", f"at most {MAX_LINKS} links"
+        )
     arm = PlanarArm(tuple(float(length) for length in lengths))
     n = arm.n
     q_min, q_max = vec("robot", "joint_min_deg", n, deg), vec("robot", "joint_max_deg", n, deg)
@@ -307,8 +361,26 @@ def load(name_or_path: str | Path) -> Scenario:
         pos("control", "max_correction_mm") * mm,
         fallback,
     )
-    if control.steps(duration) < 1:
-        raise ScenarioError(path, "control.step_s", dt, f"at most path.duration_s = {duration}")
+    if dt > duration / 2:
+        raise ScenarioError(
+            path, "control.step_s", dt, f"at most half of path.duration_s = {duration} (2 steps)"
+        )
+    if control.steps(duration) > MAX_STEPS:
+        raise ScenarioError(
+            path,
+            "control.step_s",
+            dt,
+            f"at most {MAX_STEPS} steps over path.duration_s = {duration} "
+            f"(here {control.steps(duration)})",
+        )
+    unit = float(data["control"]["equality_unit_mm"])
+    if not (EQUALITY_UNIT_MM[0] <= unit <= EQUALITY_UNIT_MM[1]):
+        raise ScenarioError(
+            path,
+            "control.equality_unit_mm",
+            unit,
+            f"a length in [{EQUALITY_UNIT_MM[0]:g}, {EQUALITY_UNIT_MM[1]:g}] mm",
+        )
     line = LinePath(start, velocity, duration)
     ts = np.linspace(0.0, duration, control.steps(duration) + 1)
     radii = np.linalg.norm(line.start[None, :] + ts[:, None] * velocity[None, :], axis=1)
@@ -332,7 +404,16 @@ def load(name_or_path: str | Path) -> Scenario:
             )
         if obs["radius_mm"] <= 0:
             raise ScenarioError(path, f"obstacles[{i}].radius_mm", obs["radius_mm"], "a value > 0")
-        obstacles.append(Circle((float(c[0]), float(c[1])), float(obs["radius_mm"]) * mm))
+        circle = Circle((float(c[0]), float(c[1])), float(obs["radius_mm"]) * mm)
+        if math.hypot(*circle.centre) <= circle.radius:
+            raise ScenarioError(
+                path, f"obstacles[{i}]", obs, "an obstacle that does not enclose the arm's base"
+            )
+        if link_clearances(arm.joint_positions(q0), (circle,)).min() < 0:
+            raise ScenarioError(
+                path, f"obstacles[{i}]", obs, "an obstacle clear of the arm's start pose"
+            )
+        obstacles.append(circle)
 
     policy = _need(path, data, "weighting", "policy")
     if policy not in POLICIES:
@@ -345,8 +426,16 @@ def load(name_or_path: str | Path) -> Scenario:
         raise ScenarioError(path, "weighting.dexterity_floor", floor, "a value in (0, 1]")
     rules_name = _need(path, data, "weighting", "rules")
     rules_path = DATA_DIR / f"fuzzy_{rules_name}.toml"
-    if not rules_path.exists():
-        rules_path = _resolve(rules_name, path.parent)
+    if not (NAME_PATTERN.fullmatch(rules_name) and rules_path.exists()):
+        if not rules_name.endswith(".toml"):
+            raise ScenarioError(
+                path, "weighting.rules", rules_name, "a shipped rule table name or a .toml path"
+            )
+        rules_path = _resolve(rules_name, path.parent)  # relative to this file only
+        if not set(read_toml(rules_path)) <= RULE_TABLES:
+            raise ScenarioError(
+                path, "weighting.rules", rules_name, f"a rule file (tables {sorted(RULE_TABLES)})"
+            )
     weighting = WeightingSettings(
         policy=policy,
         d_min=pos("weighting", "d_min_mm") * mm,
@@ -356,6 +445,13 @@ def load(name_or_path: str | Path) -> Scenario:
         rules=load_rules(rules_path),
     )
     name = data.get("name", path.stem)
+    if not NAME_PATTERN.fullmatch(name) or ".." in name:
+        raise ScenarioError(
+            path,
+            "name" if "name" in data else "(file name)",
+            name,
+            "1-64 letters, digits, spaces or _.+=- (starting with a letter or digit, no '..')",
+        )
     return Scenario(
         name=name,
         description=data.get("description", ""),

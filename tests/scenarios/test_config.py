@@ -87,3 +87,95 @@ def test_base_cycle_is_refused(tmp_path):
     b.write_text('base = "a.toml"\n')
     with pytest.raises(ScenarioError, match="cycle"):
         scenarios.load(a)
+
+
+# ---------------------------------------------------------------- issue 10, classes 4, 6, 7
+
+
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        ("[control]\nstep_s = 1e308\n", "control.step_s"),  # finite, but absurd
+        ("[control]\nstep_s = " + "9" * 400 + "\n", "control.step_s"),  # 400-digit integer
+        ("[path]\nduration_s = 1e300\n", "path.duration_s"),
+        ("[robot]\nmax_velocity_deg_s = [30.0, 1e300, 30.0]\n", "robot.max_velocity_deg_s"),
+        ("[control]\nstep_s = 30.0\n", "control.step_s"),  # larger than the duration
+        ("[control]\nstep_s = 1e-7\n", "control.step_s"),  # beyond MAX_STEPS
+        ("[control]\nequality_unit_mm = 1e-300\n", "control.equality_unit_mm"),
+        ("[control]\nequality_unit_mm = 1e6\n", "control.equality_unit_mm"),
+        ("[[obstacles]]\ncentre_mm = [10.0, 0.0]\nradius_mm = 50.0\n", "obstacles[0]"),  # base
+        ("[[obstacles]]\ncentre_mm = [69.5, 394.0]\nradius_mm = 30.0\n", "obstacles[0]"),  # pose
+        (
+            "[robot]\nlink_lengths_mm = [" + ", ".join(["10.0"] * 21) + "]\n",
+            "robot.link_lengths_mm",
+        ),
+        ("".join("[[obstacles]]\ncentre_mm = [900.0, 900.0]\nradius_mm = 1.0\n" * 65), "obstacles"),
+        ('name = "<b>x</b>"\n', "name"),  # raw HTML in a name
+        ('name = "a/b"\n', "name"),  # a slash breaks job ids
+        ('name = "_hidden"\n', "name"),
+        ('name = "a..b"\n', "name"),
+    ],
+)
+def test_out_of_range_values_are_refused_naming_file_key_value(tmp_path, text, key):
+    p = write(tmp_path, text)
+    with pytest.raises(ScenarioError) as err:
+        scenarios.load(p)
+    assert str(p) in str(err.value) and err.value.key == key, str(err.value)
+    assert len(str(err.value)) < 400  # one readable line, a huge value cut short
+
+
+def test_the_start_pose_obstacle_case_really_touches_the_arm():
+    """Guards the reproducer above: the pose obstacle must overlap case_i's start pose."""
+    from scenarios.geometry import Circle, link_clearances
+
+    sc = scenarios.load("case_i")
+    joints = sc.arm.joint_positions(sc.q0)
+    assert link_clearances(joints, (Circle((0.0695, 0.394), 0.03),)).min() < 0
+
+
+def test_an_inheriting_file_is_named_after_itself(tmp_path):
+    p = tmp_path / "my_variant.toml"
+    p.write_text('base = "case_i"\n[control]\nstep_s = 0.05\n')
+    assert scenarios.load(p).name == "my_variant"
+    p.write_text('base = "case_i"\nname = "chosen"\n')
+    assert scenarios.load(p).name == "chosen"
+
+
+def test_relative_base_and_rules_resolve_against_the_file_not_the_cwd(tmp_path, monkeypatch):
+    here, there = tmp_path / "cwd", tmp_path / "files"
+    here.mkdir()
+    there.mkdir()
+    (here / "parent.toml").write_text("colour = 1\n")  # a decoy in the current folder
+    (there / "parent.toml").write_text((DATA_DIR / "case_i.toml").read_text())
+    (there / "child.toml").write_text('base = "parent.toml"\n')
+    monkeypatch.chdir(here)
+    assert scenarios.load(there / "child.toml").name == "child"
+    (here / "case_i").write_text("decoy")  # a bare name is a shipped name, not a cwd file
+    (there / "c2.toml").write_text('base = "case_i"\n')
+    assert scenarios.load(there / "c2.toml").arm == scenarios.load("case_i").arm
+
+
+def test_base_and_rules_must_be_scenario_and_rule_files_and_are_never_echoed(tmp_path):
+    secret = tmp_path / "secret.toml"
+    secret.write_text('password = "hunter2"\n')
+    (tmp_path / "notoml").write_text("x")
+    for text in ('base = "secret.toml"\n', 'base = "notoml"\n'):
+        p = tmp_path / "s.toml"
+        p.write_text(text)
+        with pytest.raises(ScenarioError) as err:
+            scenarios.load(p)
+        assert "hunter2" not in str(err.value) and "password" not in str(err.value)
+        assert err.value.key in ("base", "(name)")
+    for rules in ("secret.toml", "notoml"):
+        p = write(tmp_path, f'[weighting]\nrules = "{rules}"\n')
+        with pytest.raises(ScenarioError) as err:
+            scenarios.load(p)
+        assert "hunter2" not in str(err.value) and err.value.key == "weighting.rules"
+
+
+def test_a_deep_base_chain_is_refused_not_a_recursion_error(tmp_path):
+    (tmp_path / "f0.toml").write_text((DATA_DIR / "case_i.toml").read_text())
+    for k in range(1, 40):
+        (tmp_path / f"f{k}.toml").write_text(f'base = "f{k - 1}.toml"\n')
+    with pytest.raises(ScenarioError, match="chain of at most"):
+        scenarios.load(tmp_path / "f39.toml")
