@@ -158,7 +158,7 @@ def _read(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
     if seen:  # a base file: must be a scenario file; its contents are never echoed
         try:
             _check_keys(path, data)
-        except ScenarioError as exc:
+        except ScenarioError:
             raise ScenarioError(
                 seen[-1], "base", str(path), "a scenario file (this one holds other keys)"
             ) from None
