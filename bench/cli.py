@@ -13,6 +13,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable, NoReturn, Sequence
 
+from solvers.errors import ArmBenchError
+
 from .errors import ReportError, RunError, SelectionError, UsageError
 
 PROG = "python -m bench"
@@ -23,9 +25,15 @@ DELEGATED_MAIN = {
 }
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:  # one line instead of usage + message
+class OneLineParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are one ``UsageError`` line, not usage + message
+    (the experiments' parsers use it too)."""
+
+    def error(self, message: str) -> NoReturn:
         raise UsageError(f"{self.prog}: {message} (see --help)")
+
+
+_Parser = OneLineParser
 
 
 def _number(kind: type, valid: Callable[[Any], bool], expected: str) -> Callable[[str], Any]:
@@ -89,8 +97,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--mode",
         action="append",
-        choices=list(MODES),
-        help="replay or closed_loop; repeatable (default both)",
+        metavar="MODE[,MODE]",
+        help=f"{' or '.join(MODES)}; repeatable (default both)",
     )
     r.add_argument(
         "--repeats",
@@ -241,6 +249,11 @@ def cmd_run(
     if api is None:
         import scenarios as api  # noqa: N813 - the scenarios package is the default API
 
+    for option in ("scenario", "solver", "profile", "mode"):
+        given = getattr(args, option)
+        if given is not None and split_values(given) is None:
+            # an empty value once silently ran the whole default suite
+            raise UsageError(f"--{option}: empty value {given[-1]!r}; name at least one")
     selection_given = any(
         v is not None for v in (args.suite, args.scenario, args.solver, args.profile, args.mode)
     )
@@ -307,6 +320,11 @@ def cmd_run(
         result = r.run()
     except RunError as exc:
         raise UsageError(str(exc)) from None
+    except OSError as exc:  # disk full, ulimit -f (Python ignores SIGXFSZ: EFBIG), EIO
+        raise UsageError(
+            f"--out {out}: writing failed ({exc.strerror or exc}); every finished job is kept: "
+            f"free space, then `{PROG} run --resume --out {out}`"
+        ) from None
     print(_summary_line(result), file=sys.stderr)
     for job_id, outcome, msg in result.failed:
         print(f"  {outcome:9s} {job_id}: {msg}", file=sys.stderr)
@@ -375,11 +393,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "compare":
             return cmd_compare(args)
         raise UsageError(f"unknown command {args.command!r}")  # argparse already rejects these
-    except UsageError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except (UsageError, ArmBenchError) as exc:  # every error raised on purpose
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except SystemExit as exc:  # --help exits 0 through argparse
         return int(exc.code or 0) if isinstance(exc.code, int) else 2
+    except (RecursionError, OverflowError, MemoryError) as exc:
+        print(f"error: {type(exc).__name__}: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        where = f" ({exc.filename})" if exc.filename else ""
+        print(f"error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text if len(text) <= 500 else text[:480] + " ..."
 
 
 if __name__ == "__main__":  # pragma: no cover

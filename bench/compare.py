@@ -9,6 +9,7 @@ report (stdout when no path is given) and returns 1 when a change crosses a thre
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import tomllib
 from dataclasses import dataclass
@@ -19,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from . import metrics
-from .errors import DataFileError
+from .errors import DataFileError, ReportError
 from .report.document import Bullets, Heading, Para, Table, to_markdown
 from .report.formats import mm, ratio, sci, us
 from .results import Results, read_results
@@ -439,6 +440,35 @@ def build(a: Results, b: Results, th: Thresholds) -> tuple[str, list[Regression]
     return to_markdown(blocks), regs
 
 
+def changed_scenarios(a: Results, b: Results) -> set[str]:
+    """Scenarios of both runs whose recorded file hash differs (``meta.json``): the same
+    name, a different scenario, so their jobs are different jobs."""
+    sa, sb = a.meta.get("scenarios", {}), b.meta.get("scenarios", {})
+    out = set()
+    for name in set(sa) & set(sb):
+        ha, hb = sa[name].get("sha256"), sb[name].get("sha256")
+        if ha is None or hb is None or ha != hb:
+            out.add(name)
+    return out
+
+
+def _without(r: Results, names: set[str]) -> Results:
+    """``r`` without the rows of scenarios ``names``."""
+    if not names:
+        return r
+
+    def drop(df: Any) -> Any:
+        return df[~df["scenario"].isin(names)] if "scenario" in df.columns else df
+
+    return dataclasses.replace(
+        r,
+        jobs=drop(r.jobs),
+        steps=drop(r.steps),
+        trajectories=drop(r.trajectories),
+        runs=drop(r.runs),
+    )
+
+
 def compare(
     dir_a: Path | str,
     dir_b: Path | str,
@@ -471,7 +501,23 @@ def compare(
         When the thresholds file holds a value that is not a number where one is expected.
     """
     th = thresholds if isinstance(thresholds, Thresholds) else Thresholds.load(thresholds)
-    text, regs = build(read_results(dir_a), read_results(dir_b), th)
+    a, b = read_results(dir_a), read_results(dir_b)
+    changed = changed_scenarios(a, b)
+    a, b = _without(a, changed), _without(b, changed)
+    common = set(a.jobs["job_id"]) & set(b.jobs["job_id"])
+    if not common:
+        why = f" (changed scenario(s): {', '.join(sorted(changed))})" if changed else ""
+        raise ReportError(
+            f"{dir_a} and {dir_b} have no job in common{why}: nothing to compare, so no verdict"
+        )
+    text, regs = build(a, b, th)
+    if changed:
+        text += (
+            "\nNot compared: scenario(s) "
+            + ", ".join(f"`{n}`" for n in sorted(changed))
+            + " changed between the runs (sha256 of the scenario file in meta.json): a changed "
+            "scenario makes different jobs.\n"
+        )
     if out is None:
         sys.stdout.write(text)
     else:

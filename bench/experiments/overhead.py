@@ -19,7 +19,6 @@ over repeats. Both answers are compared at each step (last column).
 
 from __future__ import annotations
 
-import argparse
 import gc
 import os
 import platform
@@ -193,9 +192,9 @@ def selected(spec: str | None) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(
-        prog="python -m bench overhead", description=__doc__.split("\n\n")[0]
-    )
+    from bench.cli import OneLineParser
+
+    ap = OneLineParser(prog="python -m bench overhead", description=__doc__.split("\n\n")[0])
     ap.add_argument(
         "--solvers",
         help="comma-separated adapter names, or prefixes such as 'casadi-' (default: all)",

@@ -24,7 +24,6 @@ for a smoke run. The problem generators are in ``solvers.problems``.
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import platform
@@ -420,7 +419,9 @@ MODE_COLS = [
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(
+    from bench.cli import OneLineParser
+
+    ap = OneLineParser(
         prog="python -m bench.experiments.work_precision", description=__doc__.split("\n\n")[0]
     )
     ap.add_argument(

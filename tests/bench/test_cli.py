@@ -32,7 +32,7 @@ def run_cli(capsys, *argv):
         (["run", "--suite", "nope"], "invalid choice: 'nope' (choose from 'paper', 'quick')"),
         (
             ["run", "--mode", "open_loop"],
-            "invalid choice: 'open_loop' (choose from 'replay', 'closed_loop')",
+            "unknown mode 'open_loop'; valid: replay, closed_loop",
         ),
         (["run", "--repeats", "0"], "expected a positive integer, got 0"),
         (["run", "--timeout", "-3"], "expected a positive number of seconds"),
@@ -107,3 +107,58 @@ def test_real_entry_point_exit_code():
         p.stderr.strip().splitlines() == [p.stderr.strip()]
         and "unknown profile 'ultra'" in p.stderr
     )
+
+
+# ---------------------------------------------------------------- issue 10, class 8
+
+
+@pytest.mark.parametrize("option", ["--solver", "--scenario", "--profile", "--mode"])
+def test_an_empty_selection_is_refused_not_the_whole_suite(capsys, option, tmp_path):
+    rc, _, err = run_cli(capsys, "run", option, "", "--out", str(tmp_path / "o"))
+    assert rc == 2 and f"{option}: empty value" in err and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_mode_takes_a_comma_list():
+    from bench.suites import resolve
+
+    args = cli.build_parser().parse_args(["run", "--mode", "replay,closed_loop"])
+    jobs = resolve("quick", ["case_i"], ["reference"], ["mid"], args.mode, ["case_i"])
+    assert {j.mode for j in jobs} == {"replay", "closed_loop"}
+
+
+def test_out_naming_a_file_and_foreign_folders_are_one_line(capsys, tmp_path):
+    f = tmp_path / "afile"
+    f.write_text("x")
+    rc, _, err = run_cli(capsys, "run", "--suite", "quick", "--out", str(f))
+    assert rc == 2 and "not a folder" in err and err.count("\n") == 1
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "jobs.parquet").write_bytes(b"PAR1 garbage")
+    (foreign / "meta.json").write_text("{}")
+    for argv in (["report", str(foreign)], ["compare", str(foreign), str(foreign)]):
+        rc, _, err = run_cli(capsys, *argv)
+        assert rc == 2 and err.startswith("error: ") and err.count("\n") == 1, err
+        assert "unreadable ledger" in err
+
+
+@pytest.mark.parametrize("command", ["overhead", "work-precision"])
+def test_the_experiments_bad_arguments_are_one_line(capsys, command):
+    rc, _, err = run_cli(capsys, command, "--no-such-option")
+    assert rc == 2 and err.startswith("error: ") and err.count("\n") == 1, err
+
+
+def test_a_write_failure_is_one_line_naming_resume(capsys, tmp_path, monkeypatch):
+    from bench import storage
+
+    def full(*a, **k):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(storage, "write_atomic", full)
+    out = tmp_path / "o"
+    rc, _, err = run_cli(
+        capsys, "run", "--scenario", "case_i", "--solver", "reference", "--mode", "replay",
+        "--profile", "mid", "--out", str(out), "--quiet",
+    )  # fmt: skip
+    assert rc == 2 and "No space left on device" in err and "--resume" in err
+    assert err.strip().splitlines()[-1].startswith("error: ")

@@ -144,3 +144,41 @@ def test_a_machine_wide_slowdown_is_drift_not_a_regression(tmp_path):
         for job in replay[1:]:
             scale_times(b, job, lambda r: 1 / 1.6)  # scale_times starts from B's own (1.6x) times
         assert compare.compare(a, b, tmp_path / "one.md") == 1
+
+
+def _set_sha(run, name: str, sha: str) -> None:
+    import json
+
+    meta = json.loads((run / "meta.json").read_text())
+    meta["scenarios"][name]["sha256"] = sha
+    (run / "meta.json").write_text(json.dumps(meta))
+
+
+def test_a_changed_scenario_is_a_different_job_and_nothing_in_common_is_an_error(tmp_path):
+    """Issue 10, class 4: the same name with another scenario behind it is not compared."""
+    b = copy_run(tmp_path / "b")
+    _set_sha(b, "case_i", "0" * 64)
+    out = tmp_path / "cmp.md"
+    assert compare.compare(small_run(), b, out) == 0
+    text = out.read_text()
+    assert "| case_i | osqp |" not in text and "| case_i_free | osqp |" in text
+    assert "Not compared: scenario(s) `case_i` changed" in text
+    _set_sha(b, "case_i_free", "1" * 64)
+    rc = cli.main(["compare", str(small_run()), str(b), "--out", str(out)])
+    assert rc == 2  # no verdict, not "No regression"
+    with pytest.raises(compare.ReportError, match="no job in common"):
+        compare.compare(small_run(), b, out)
+
+
+def test_a_damaged_folder_is_refused_by_compare(tmp_path, capsys):
+    b = copy_run(tmp_path / "b")
+    (b / "steps.parquet" / compare_part("osqp")).unlink()
+    rc = cli.main(["compare", str(small_run()), str(b)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err.count("\n") == 0 and "steps part missing" in err
+
+
+def compare_part(solver: str) -> str:
+    from bench import storage
+
+    return storage.part_name(REPLAY.format(solver))
