@@ -155,6 +155,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="report .md file or folder (default: inside RESULTS_DIR)",
     )
     rep.add_argument(
+        "--no-animation",
+        action="store_true",
+        help="no animated GIF (each is sampled to at most 240 frames otherwise)",
+    )
+    rep.add_argument(
         "--work-precision",
         type=Path,
         default=None,
@@ -351,7 +356,10 @@ def cmd_report(args: argparse.Namespace) -> int:
         raise UsageError(f"--work-precision: no such file {args.work_precision}")
     try:
         written = report.write_report(
-            args.results_dir, args.out, work_precision=args.work_precision
+            args.results_dir,
+            args.out,
+            work_precision=args.work_precision,
+            animate=not args.no_animation,
         )
     except ReportError as exc:
         raise UsageError(str(exc)) from None

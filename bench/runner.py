@@ -173,6 +173,74 @@ def make_source(out: Path, api: Any, name: str, scenario: Any) -> worker.QPSeque
     return seq
 
 
+class SourceFailed(Exception):
+    """The replay source of a scenario could not be made within the job time limit."""
+
+    def __init__(self, outcome: str, message: str) -> None:
+        super().__init__(message)
+        self.outcome = outcome
+
+
+def _source_child(
+    conn: mpc.Connection, parent_pid: int, out: Path, api: Any, name: str, scenario: Any
+) -> None:
+    """Forked: make the replay source of ``name`` (its parts on disk), then report."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent()
+    if os.getppid() != parent_pid:
+        os._exit(1)
+    try:
+        make_source(out, api, name, scenario)
+        conn.send(("ok", ""))
+    except BaseException:  # noqa: BLE001 - back to the parent as text
+        conn.send(("error", traceback.format_exc(limit=20)))
+    conn.close()
+
+
+def make_source_bounded(
+    ctx: Any, out: Path, api: Any, name: str, scenario: Any, timeout: float
+) -> worker.QPSequence:
+    """``make_source`` in a forked process under ``timeout`` seconds (the job time limit):
+    a scenario of millions of steps, or a reference that never returns, costs its jobs,
+    not the run. Raises ``SourceFailed`` (outcome ``timed_out``, ``crashed`` or ``error``)."""
+    ours, theirs = ctx.Pipe(duplex=False)
+    proc = ctx.Process(
+        target=_source_child,
+        name=f"bench-source:{name}",
+        args=(theirs, os.getpid(), out, api, name, scenario),
+        daemon=True,
+    )
+    proc.start()
+    theirs.close()
+    try:
+        if not ours.poll(timeout):
+            proc.kill()
+            proc.join()
+            storage.drop_parts(out, storage.source_key(name))
+            raise SourceFailed(
+                "timed_out",
+                f"the replay source of {name!r} (the reference's closed loop) did not finish "
+                f"within the time limit of {timeout:g} s",
+            )
+        try:
+            status, text = ours.recv()
+        except (EOFError, OSError):
+            proc.join()
+            raise SourceFailed(
+                "crashed", f"the replay source of {name!r}: its process died ({proc.exitcode})"
+            ) from None
+    finally:
+        ours.close()
+    proc.join()
+    if status != "ok":
+        last = text.strip().splitlines()[-1] if text.strip() else "failed"
+        raise SourceFailed("error", f"the replay source of {name!r}: {last}")
+    seq = load_source(out, name)
+    if seq is None:  # pragma: no cover - the child reported success
+        raise SourceFailed("error", f"the replay source of {name!r} was not written")
+    return seq
+
+
 # ---------------------------------------------------------------- worker processes
 
 
@@ -374,7 +442,9 @@ class Runner:
         if name not in self.sequences:
             seq = load_source(self.out, name)
             if seq is None:
-                seq = make_source(self.out, self.api, name, self.scenarios[name])
+                seq = make_source_bounded(
+                    self.ctx, self.out, self.api, name, self.scenarios[name], self.opts.timeout
+                )
             self.sequences[name] = seq
         return self.sequences[name]
 
@@ -553,6 +623,25 @@ class Runner:
             else:
                 ledger.remove(key)
 
+    def _record_unrun(
+        self, job: Job, exc: SourceFailed, ledger: storage.Ledger, result: RunResult
+    ) -> None:
+        """The ledger row of a job that could not start: its replay source failed."""
+        row = job_row(
+            job,
+            exc.outcome,
+            str(exc),
+            0.0,
+            repeats=0,
+            worker_pid=0,
+            timing=self.opts.parallel == 1,
+            finished=meta.utc_now(),
+        )
+        row["parts"] = "{}"
+        ledger.add(row)
+        result.outcomes[exc.outcome] = result.outcomes.get(exc.outcome, 0) + 1
+        result.failed.append((job.job_id, exc.outcome, str(exc)))
+
     def _run(self) -> RunResult:
         t0 = time.monotonic()
         prepare_out_dir(self.out, self.resume)
@@ -569,8 +658,16 @@ class Runner:
         slots: list[_Slot] = []
         old_term = signal.signal(signal.SIGTERM, _raise_interrupt)
         try:
+            failed: dict[str, SourceFailed] = {}
             for name in dict.fromkeys([j.scenario for j in pending] + sorted(self._rebuild)):
-                self._sequence(name)
+                try:
+                    self._sequence(name)
+                except SourceFailed as exc:
+                    failed[name] = exc
+                    self.log(f"{name}: {exc.outcome}: {exc}")
+            for job in [j for j in pending if j.scenario in failed]:
+                self._record_unrun(job, failed[job.scenario], ledger, result)
+            pending = [j for j in pending if j.scenario not in failed]
             self._open_bar(len(self.jobs), result.skipped)
             # Everything the parent holds (imports, sequences) goes to the permanent
             # generation: a worker's gc.collect() then scans only the job's own objects

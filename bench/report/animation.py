@@ -15,6 +15,18 @@ import pandas as pd
 from .figures.arm import MM, draw_obstacles, joint_positions, workspace_limits
 from .figures.style import plt
 
+#: most frames one GIF holds: a 16,000-step run once took minutes and grew memory by
+#: about 10 MB/s; beyond it the stride grows (issue 10, class 6)
+MAX_FRAMES = 240
+
+
+def frame_stride(steps: int, stride: int, max_frames: int = MAX_FRAMES) -> int:
+    """Steps per frame: ``stride``, or more so that ``steps + 1`` poses fit in
+    ``max_frames`` frames (the last pose is always added)."""
+    if stride < 1:
+        raise ValueError(f"write_gif: stride must be >= 1, got {stride}")
+    return max(stride, -(-(steps + 1) // max(1, max_frames - 1)))
+
 
 def write_gif(
     sc: Any,
@@ -24,12 +36,13 @@ def write_gif(
     stride: int = 4,
     fps: int = 10,
     dpi: int = 100,
+    max_frames: int = MAX_FRAMES,
 ) -> Path:
-    """Animate ``traj`` (a trajectory frame of scenario ``sc``) into ``path`` (a .gif)."""
+    """Animate ``traj`` (a trajectory frame of scenario ``sc``) into ``path`` (a .gif),
+    one frame every ``frame_stride(len(traj), stride, max_frames)`` steps."""
     from matplotlib.animation import FuncAnimation, PillowWriter
 
-    if stride < 1:
-        raise ValueError(f"write_gif: stride must be >= 1, got {stride}")
+    stride = frame_stride(len(traj), stride, max_frames)
     pos = joint_positions(sc, traj) * MM  # (steps + 1, n + 1, 2) mm
     t = np.append(traj["t"].to_numpy(), traj["t"].iloc[-1] + sc.control.dt)
     danger = np.stack(

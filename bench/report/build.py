@@ -24,7 +24,7 @@ from ..errors import ReportError
 from ..results import NETWORKS, Results, pooled, read_results
 from . import claims as claims_mod
 from . import figures, tables
-from .animation import write_gif
+from .animation import frame_stride, write_gif
 from .document import Block, Bullets, Figure, Heading, Para, Table, to_html, to_markdown
 from .formats import sci, us
 
@@ -216,11 +216,11 @@ class _Writer:
                 gif = self.fig_dir / f"{sc.name}_animation.gif"
                 write_gif(sc, tr, gif, f"{sc.name}: reference-driven run", stride=self.gif_stride)
                 self.written.add(gif)
+                every = frame_stride(len(tr), self.gif_stride)
                 self.add(
                     Figure(
                         Path(FIGURES) / gif.name,
-                        f"{sc.name}: animation, every {self.gif_stride}th step; links in danger "
-                        "drawn red.",
+                        f"{sc.name}: animation, every {every}th step; links in danger drawn red.",
                     )
                 )
         for name in names:

@@ -253,3 +253,14 @@ def test_work_precision_file_is_found_and_read_as_curves(tmp_path):
     wp.drop(columns=["us_med"]).to_csv(tmp_path / "other.csv", index=False)
     with pytest.raises(ReportError, match="no column.s. us_med"):
         report.read_work_precision(tmp_path / "other.csv")
+
+
+def test_the_animation_is_sampled_to_a_fixed_frame_budget():
+    """Issue 10, class 6: a 16,000-step run's GIF once grew without bound."""
+    from bench.report.animation import MAX_FRAMES, frame_stride
+
+    assert frame_stride(100, 4) == 4
+    for steps in (1_000, 16_000, 2_000_000):
+        stride = frame_stride(steps, 4)
+        frames = len(range(0, steps + 1, stride)) + 1  # the last pose is always added
+        assert frames <= MAX_FRAMES, steps

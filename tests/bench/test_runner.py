@@ -246,3 +246,28 @@ def test_resume_refuses_a_changed_scenario_file(tmp_path):
     src.write_text("version 2")
     with pytest.raises(RunError, match="scenario 'fake_a' changed"):
         runner(True).run()
+
+
+class _SlowSourceAPI(FakeAPI):
+    """The reference's closed loop (the replay source) of fake_b never ends."""
+
+    def simulate(self, sc, solver):
+        if sc.name == "fake_b" and solver.name == "reference":
+            while True:
+                time.sleep(3600)
+        return super().simulate(sc, solver)
+
+
+def test_a_replay_source_that_never_ends_costs_its_jobs_not_the_run(tmp_path):
+    """Issue 10, class 6: the parent once built the source with no time limit."""
+    jobs = jobs_for(["fake-exact"], scenario="fake_a") + jobs_for(["fake-exact"], scenario="fake_b")
+    api = _SlowSourceAPI(steps=STEPS)
+    with registered():
+        t0 = time.monotonic()
+        result = make_runner(tmp_path / "o", jobs, api=api, timeout=2.0).run()
+    assert time.monotonic() - t0 < 30
+    failed = {j for j, outcome, _ in result.failed if outcome == "timed_out"}
+    assert failed == {j.job_id for j in jobs if j.scenario == "fake_b"}
+    assert result.outcomes == {"done": 2, "timed_out": 2}
+    assert all("replay source" in msg for _, _, msg in result.failed)
+    assert not storage.has_part(tmp_path / "o", storage.PROBLEMS, storage.source_key("fake_b"))
