@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from .kkt import residuals
+from .claims import claim_residuals
 from .problem import StepQP
 from .solution import Solution, Status
 
@@ -150,17 +150,18 @@ class Solver(ABC):
         """
         if sol.status is Status.OPTIMAL and sol.u is not None:
             tol = self.tolerance
-            res = residuals(qp, sol.u, active_tol=tol)
+            eq, bound, stat, grad = claim_residuals(
+                qp.G, qp.uhat, qp.A, qp.b, qp.lb, qp.ub, sol.u, tol
+            )
             # the tolerance, in gradient units, plus the rounding floor of the gradient
             # itself (2 G (u - uhat) with |uhat| ~ 1e10 carries errors of ~1e-5)
-            grad = float(np.abs(2.0 * qp.G * (sol.u - qp.uhat)).max())
             stat_tol = tol * max(1.0, 2.0 * float(qp.G.max())) + 16 * _EPS * grad
-            if res.primal > tol or res.stationarity > stat_tol:
+            if max(eq, bound) > tol or stat > stat_tol:
                 sol.info["claimed_status"] = sol.status.value
                 sol.info["claim_check"] = {
-                    "equality": res.equality,
-                    "bound": res.bound,
-                    "stationarity": res.stationarity,
+                    "equality": eq,
+                    "bound": bound,
+                    "stationarity": stat,
                     "tolerance": tol,
                 }
                 sol.status = Status.INACCURATE

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import solvers
 from solvers.base import Solver
@@ -87,3 +89,20 @@ def test_a_stationarity_failure_is_caught():
     sol = _Liar(profile="mid", u=[0.6, 0.4]).solve(qp)
     assert sol.status is solvers.Status.INACCURATE
     assert sol.info["claim_check"]["stationarity"] > 0.1
+
+
+@given(st.integers(0, 2**31 - 1), st.sampled_from(range(len(HARD))), st.floats(1e-9, 1e-1))
+@settings(max_examples=150, deadline=None)
+def test_the_compiled_check_agrees_with_the_kkt_residuals(seed, k, size):
+    """The kernel computes what solvers.kkt.residuals computes (up to rounding of the
+    gradient), at and around the optimum of every hard problem."""
+    from solvers.claims import claim_residuals
+
+    name, qp = HARD[k]
+    rng = np.random.default_rng(seed)
+    u = np.clip(_REF[name].u + size * rng.normal(size=qp.n), qp.lb - 1e-3, qp.ub + 1e-3)
+    eq, bound, stat, gmax = claim_residuals(qp.G, qp.uhat, qp.A, qp.b, qp.lb, qp.ub, u, 1e-6)
+    r = residuals(qp, u, active_tol=1e-6)
+    assert eq == pytest.approx(r.equality, abs=1e-12)
+    assert bound == pytest.approx(r.bound, abs=1e-15)
+    assert stat == pytest.approx(r.stationarity, rel=1e-6, abs=1e-9 * (1.0 + gmax))
