@@ -23,8 +23,6 @@ import time
 from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING, Any, ClassVar
 
-import numpy as np
-
 from .claims import claim_residuals
 from .problem import StepQP
 from .solution import Solution, Status
@@ -36,7 +34,6 @@ if TYPE_CHECKING:
 FAMILIES = ("exact", "library", "network")
 
 clock = time.perf_counter  # one clock for every adapter's timings
-_EPS = float(np.finfo(float).eps)
 
 
 class Solver(ABC):
@@ -150,12 +147,9 @@ class Solver(ABC):
         """
         if sol.status is Status.OPTIMAL and sol.u is not None:
             tol = self.tolerance
-            eq, bound, stat, grad = claim_residuals(
+            eq, bound, stat, stat_tol = claim_residuals(
                 qp.G, qp.uhat, qp.A, qp.b, qp.lb, qp.ub, sol.u, tol
             )
-            # the tolerance, in gradient units, plus the rounding floor of the gradient
-            # itself (2 G (u - uhat) with |uhat| ~ 1e10 carries errors of ~1e-5)
-            stat_tol = tol * max(1.0, 2.0 * float(qp.G.max())) + 16 * _EPS * grad
             if max(eq, bound) > tol or stat > stat_tol:
                 sol.info["claimed_status"] = sol.status.value
                 sol.info["claim_check"] = {

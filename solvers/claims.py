@@ -67,12 +67,15 @@ def claim_residuals(
     lb: np.ndarray,
     ub: np.ndarray,
     u: np.ndarray,
-    active_tol: float,
+    tol: float,
 ) -> tuple[float, float, float, float]:  # pragma: no cover - compiled
-    """(equality, bound, stationarity, max |gradient|) of ``u``; see the module docstring.
+    """(equality, bound, stationarity, stationarity tolerance) of ``u``.
 
-    Shapes: G, uhat, lb, ub, u (n,); A (m, n); b (m,). A bound within ``active_tol`` of
-    ``u`` counts as active; a zero-width bound accepts a multiplier of either sign.
+    Shapes: G, uhat, lb, ub, u (n,); A (m, n); b (m,). A bound within ``tol`` of ``u``
+    counts as active; a zero-width bound accepts a multiplier of either sign. The
+    stationarity tolerance is ``tol * max(1, 2 max G)`` (the gradient an error of ``tol``
+    in u makes) plus ``16 eps max |2 G (u - uhat)|``, the rounding floor of the gradient
+    itself (about 1e-5 when |uhat| ~ 1e10).
     """
     n = u.shape[0]
     m = b.shape[0]
@@ -85,14 +88,16 @@ def claim_residuals(
     bound = 0.0
     grad = np.empty(n)
     gmax = 0.0
+    Gmax = 0.0
     nfree = 0
     state = np.zeros(n, dtype=np.int8)  # 0 free, 1 at lb, 2 at ub, 3 both
     for j in range(n):
         bound = max(bound, lb[j] - u[j], u[j] - ub[j])
         grad[j] = 2.0 * G[j] * (u[j] - uhat[j])
         gmax = max(gmax, abs(grad[j]))
-        lo = u[j] <= lb[j] + active_tol
-        hi = u[j] >= ub[j] - active_tol
+        Gmax = max(Gmax, G[j])
+        lo = u[j] <= lb[j] + tol
+        hi = u[j] >= ub[j] - tol
         state[j] = (1 if lo else 0) + (2 if hi else 0)
         if state[j] == 0:
             nfree += 1
@@ -124,4 +129,5 @@ def claim_residuals(
         else:
             v = 0.0
         stat = max(stat, v)
-    return eq, bound, stat, gmax
+    eps = 2.220446049250313e-16
+    return eq, bound, stat, tol * max(1.0, 2.0 * Gmax) + 16.0 * eps * gmax
