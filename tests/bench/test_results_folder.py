@@ -170,8 +170,10 @@ def test_a_second_writer_is_refused_and_a_killed_holder_frees_the_folder(tmp_pat
 def test_two_cli_runs_into_one_folder_only_one_writes(tmp_path):
     """Two real `bench run` started together: one runs, the other is refused (exit 2)."""
     out = tmp_path / "race"
+    tiny = tmp_path / "tiny.toml"  # 20 steps: the race, not the run, is under test
+    tiny.write_text('base = "case_i"\n[path]\nduration_s = 1.0\n')
     cmd = [
-        sys.executable, "-m", "bench", "run", "--scenario", "case_i", "--solver", "osqp",
+        sys.executable, "-m", "bench", "run", "--scenario", str(tiny), "--solver", "osqp",
         "--mode", "replay", "--profile", "mid", "--repeats", "1", "--out", str(out), "--quiet",
     ]  # fmt: skip
     procs = [
