@@ -157,7 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument(
         "--no-animation",
         action="store_true",
-        help="no animated GIF (each is sampled to at most 240 frames otherwise)",
+        help="no animated GIF (each is sampled to at most 160 frames otherwise)",
     )
     rep.add_argument(
         "--work-precision",

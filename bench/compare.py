@@ -441,13 +441,18 @@ def build(a: Results, b: Results, th: Thresholds) -> tuple[str, list[Regression]
 
 
 def changed_scenarios(a: Results, b: Results) -> set[str]:
-    """Scenarios of both runs whose recorded file hash differs (``meta.json``): the same
-    name, a different scenario, so their jobs are different jobs."""
+    """Scenarios of both runs whose recorded hash differs (``meta.json``: the content hash
+    of the scenario with its base chain and rules where both runs have it, else the
+    file's): the same name, a different scenario, so their jobs are different jobs."""
     sa, sb = a.meta.get("scenarios", {}), b.meta.get("scenarios", {})
     out = set()
     for name in set(sa) & set(sb):
         ha, hb = sa[name].get("sha256"), sb[name].get("sha256")
-        if ha is None or hb is None or ha != hb:
+        ca, cb = sa[name].get("content_sha256"), sb[name].get("content_sha256")
+        if ca is not None and cb is not None:  # the whole base chain and the rules
+            if ca != cb:
+                out.add(name)
+        elif ha is None or hb is None or ha != hb:
             out.add(name)
     return out
 

@@ -90,6 +90,20 @@ def solver_descriptions(names: Iterable[str]) -> dict[str, Any]:
     return out
 
 
+def content_sha256(path: str | Path | None) -> str | None:
+    """``scenarios.config.content_sha256`` of a scenario file (its base chain and rules
+    included); None when there is no file or it is not a scenario file."""
+    if not path:
+        return None
+    from scenarios.config import content_sha256 as of_scenario
+    from scenarios.errors import ScenarioError
+
+    try:
+        return of_scenario(path)
+    except (ScenarioError, OSError):
+        return None
+
+
 def sha256(path: str | Path | None) -> str | None:
     if not path:
         return None
@@ -106,6 +120,7 @@ def scenario_descriptions(scenarios: dict[str, Any]) -> dict[str, Any]:
         out[name] = {
             "source": None if src is None else str(src),
             "sha256": sha256(src),
+            "content_sha256": content_sha256(src),
             "steps": getattr(sc, "steps", None),
         }
     return out

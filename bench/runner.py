@@ -399,7 +399,14 @@ class Runner:
                     )
             now = meta.scenario_descriptions(self.scenarios)
             for name, d in now.items():
-                was = m.get("scenarios", {}).get(name, {}).get("sha256")
+                stored = m.get("scenarios", {}).get(name, {})
+                was = stored.get("sha256")
+                was_content = stored.get("content_sha256")
+                if was_content is not None and d["content_sha256"] != was_content:
+                    raise RunError(
+                        f"--resume: scenario {name!r} changed since the run in {self.out} "
+                        f"started ({d['source']} or a file it inherits from); start a new run"
+                    )
                 if was is not None and d["sha256"] != was:
                     raise RunError(
                         f"--resume: scenario {name!r} changed since the run in {self.out} started "

@@ -180,6 +180,34 @@ def _read(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
     return merged
 
 
+def content_sha256(name_or_path: str | Path) -> str:
+    """SHA-256 of a scenario as it resolves: its settings merged over its whole ``base``
+    chain, and the rule file it uses. Two files that load the same scenario hash alike; a
+    change in any file of the chain changes it (the file's own hash misses a changed base).
+
+    Raises
+    ------
+    ScenarioError
+        As ``load`` does, for a file that cannot be read.
+    """
+    import hashlib
+    import json
+
+    path = _resolve(name_or_path)
+    data = _read(path)
+    data.pop("name", None)  # identity is the content, the name is compared apart
+    rules = data.get("weighting", {}).get("rules")
+    digest = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode())
+    if isinstance(rules, str):
+        shipped = DATA_DIR / f"fuzzy_{rules}.toml"
+        rp = shipped if shipped.exists() else _resolve(rules, path.parent)
+        try:
+            digest.update(rp.read_bytes())
+        except OSError:
+            digest.update(b"(rules unreadable)")
+    return digest.hexdigest()
+
+
 def _check_keys(path: Path, data: dict[str, Any]) -> None:
     for key, value in data.items():
         if key in SCHEMA and key:

@@ -17,7 +17,7 @@ from .figures.style import plt
 
 #: most frames one GIF holds: a 16,000-step run once took minutes and grew memory by
 #: about 10 MB/s; beyond it the stride grows (issue 10, class 6)
-MAX_FRAMES = 240
+MAX_FRAMES = 160
 
 
 def frame_stride(steps: int, stride: int, max_frames: int = MAX_FRAMES) -> int:

@@ -151,6 +151,7 @@ def _set_sha(run, name: str, sha: str) -> None:
 
     meta = json.loads((run / "meta.json").read_text())
     meta["scenarios"][name]["sha256"] = sha
+    meta["scenarios"][name]["content_sha256"] = sha
     (run / "meta.json").write_text(json.dumps(meta))
 
 
@@ -182,3 +183,16 @@ def compare_part(solver: str) -> str:
     from bench import storage
 
     return storage.part_name(REPLAY.format(solver))
+
+
+def test_a_changed_base_changes_the_content_hash(tmp_path):
+    """A file's own hash misses a change in the file it inherits from."""
+    from bench.meta import content_sha256, sha256
+
+    base, child = tmp_path / "b.toml", tmp_path / "c.toml"
+    base.write_text('base = "case_i"\n')
+    child.write_text('base = "b.toml"\n')
+    before = (sha256(child), content_sha256(child))
+    base.write_text('base = "case_i"\n[control]\nstep_s = 0.04\n')
+    assert sha256(child) == before[0] and content_sha256(child) != before[1]
+    assert content_sha256(tmp_path / "nope.toml") is None
