@@ -37,7 +37,8 @@ MAX_MAGNITUDE = 1e9  # any number in a scenario file, in its file units (mm, deg
 #: range of control.equality_unit_mm: the length unit of the QP rows (1 mm in the paper)
 EQUALITY_UNIT_MM = (1e-3, 1e3)
 #: a scenario's name: it names results parts, figures and report sections
-NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9 _.+=-]{0,63}")
+#: (no spaces: a name is also a figure's file name, and Markdown links break on spaces)
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+=-]{0,63}")
 
 # Every key a scenario may hold: section -> {key: kind}. kind: "num", "str", "list" (of
 # numbers), "table-list" for obstacles.
@@ -478,7 +479,8 @@ def load(name_or_path: str | Path) -> Scenario:
             path,
             "name" if "name" in data else "(file name)",
             name,
-            "1-64 letters, digits, spaces or _.+=- (starting with a letter or digit, no '..')",
+            "1-64 letters, digits or _.+=- (starting with a letter or digit, no '..'); "
+            'a file whose name is not one sets name = "..."',
         )
     return Scenario(
         name=name,

@@ -114,6 +114,7 @@ def test_base_cycle_is_refused(tmp_path):
         ('name = "a/b"\n', "name"),  # a slash breaks job ids
         ('name = "_hidden"\n', "name"),
         ('name = "a..b"\n', "name"),
+        ('name = "my case"\n', "name"),  # a space breaks Markdown image links
     ],
 )
 def test_out_of_range_values_are_refused_naming_file_key_value(tmp_path, text, key):
