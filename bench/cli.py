@@ -265,9 +265,12 @@ def cmd_run(
     if args.resume and args.out is None:
         raise UsageError("--resume needs --out DIR (the results folder to finish)")
     stored: dict[str, Any] | None = None
+    stored_scenarios: dict[str, Any] = {}
     if args.resume:
         try:
-            stored = runner.read_meta(args.out).get("plan")
+            stored_meta = runner.read_meta(args.out)
+            stored = stored_meta.get("plan")
+            stored_scenarios = stored_meta.get("scenarios") or {}
         except RunError as exc:
             raise UsageError(str(exc)) from None
         if not stored:
@@ -276,7 +279,12 @@ def cmd_run(
     if stored is not None and not selection_given:
         suite = stored["suite"]
         jobs = [Job.from_id(j) for j in stored["jobs"]]
-        scen_names = list(dict.fromkeys(j.scenario for j in jobs))
+        # a scenario file of the stored run is found again by the path meta.json recorded
+        shipped = set(api.names())
+        scen_names = [
+            n if n in shipped else str((stored_scenarios.get(n) or {}).get("source") or n)
+            for n in dict.fromkeys(j.scenario for j in jobs)
+        ]
     else:
         suite = args.suite or "paper"
         try:

@@ -192,6 +192,8 @@ def _source_child(
     try:
         make_source(out, api, name, scenario)
         conn.send(("ok", ""))
+    except OSError as exc:  # disk full, file size limit: the run's problem, not the job's
+        conn.send(("oserror", (exc.errno, exc.strerror or str(exc), exc.filename)))
     except BaseException:  # noqa: BLE001 - back to the parent as text
         conn.send(("error", traceback.format_exc(limit=20)))
     conn.close()
@@ -232,6 +234,9 @@ def make_source_bounded(
     finally:
         ours.close()
     proc.join()
+    if status == "oserror":  # raised in the parent: a write failure ends the run
+        errno, strerror, filename = text
+        raise OSError(errno, strerror, filename)
     if status != "ok":
         last = text.strip().splitlines()[-1] if text.strip() else "failed"
         raise SourceFailed("error", f"the replay source of {name!r}: {last}")

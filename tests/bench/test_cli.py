@@ -162,3 +162,27 @@ def test_a_write_failure_is_one_line_naming_resume(capsys, tmp_path, monkeypatch
     )  # fmt: skip
     assert rc == 2 and "No space left on device" in err and "--resume" in err
     assert err.strip().splitlines()[-1].startswith("error: ")
+
+
+def test_a_real_file_size_limit_is_one_line_and_resume_recovers(tmp_path):
+    """`ulimit -f` (Python ignores SIGXFSZ: writes fail with EFBIG): one line, exit 2; then
+    --resume without the limit finishes the run and the folder verifies."""
+    from bench import results_folder
+
+    out = tmp_path / "o"
+    tiny = tmp_path / "tiny.toml"
+    tiny.write_text('base = "case_i"\n[path]\nduration_s = 1.0\n')
+    args = f"-m bench run --scenario {tiny} --solver reference --mode replay --profile mid"
+    cmd = f"ulimit -f 8; exec {sys.executable} {args} --repeats 1 --out {out} --quiet"
+    proc = subprocess.run(["bash", "-c", cmd], cwd=REPO, capture_output=True, text=True)
+    assert proc.returncode == 2, proc.stderr
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("error: ") and "File too large" in last and "--resume" in last
+    again = subprocess.run(
+        [sys.executable, "-m", "bench", "run", "--resume", "--out", str(out), "--quiet"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+    )
+    assert again.returncode == 0, again.stderr
+    assert results_folder.verify(out) == []
