@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 import solvers
-from solvers.profiles import settings_for
+from solvers.profiles import limit_settings, limits, settings_for
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -85,8 +85,23 @@ def solver_descriptions(names: Iterable[str]) -> dict[str, Any]:
             "how": cls.how,
             "packages": list(cls.packages),
             "settings": {p: settings_for(name, p) for p in solvers.profiles()},
+            "limits": limit_settings(name) or {"none": limits().unbounded.get(name, "")},
         }
     return out
+
+
+def content_sha256(path: str | Path | None) -> str | None:
+    """``scenarios.config.content_sha256`` of a scenario file (its base chain and rules
+    included); None when there is no file or it is not a scenario file."""
+    if not path:
+        return None
+    from scenarios.config import content_sha256 as of_scenario
+    from scenarios.errors import ScenarioError
+
+    try:
+        return of_scenario(path)
+    except (ScenarioError, OSError):
+        return None
 
 
 def sha256(path: str | Path | None) -> str | None:
@@ -105,6 +120,7 @@ def scenario_descriptions(scenarios: dict[str, Any]) -> dict[str, Any]:
         out[name] = {
             "source": None if src is None else str(src),
             "sha256": sha256(src),
+            "content_sha256": content_sha256(src),
             "steps": getattr(sc, "steps", None),
         }
         form = getattr(sc, "formulation", None)

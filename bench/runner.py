@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import gc
+import json
 import multiprocessing as mp
 import multiprocessing.connection as mpc
 import os
@@ -38,7 +39,7 @@ import numpy as np
 import solvers
 from solvers import Solution, Status
 
-from . import meta, storage, worker
+from . import lock, meta, results_folder, storage, worker
 from .errors import RunError
 from .rows import job_row, problem_rows, qp_of_row, run_row, trajectory_frame
 from .suites import REPRODUCER_MAX_PATH_ERROR, Job
@@ -99,7 +100,7 @@ def prepare_out_dir(out: Path, resume: bool) -> None:
             raise RunError(
                 f"--resume: {out} has no meta.json (not a results folder of `bench run`)"
             )
-    elif out.exists() and any(out.iterdir()):
+    elif out.exists() and any(p.name != lock.LOCK_NAME for p in out.iterdir()):
         raise RunError(
             f"--out {out} exists and is not empty; pass --resume to finish it, or choose another "
             "folder"
@@ -167,6 +168,79 @@ def make_source(out: Path, api: Any, name: str, scenario: Any) -> worker.QPSeque
     storage.write_part(out, storage.RUNS, key, run_row(traj.summary(), *args))
     # problems last: its presence marks the source complete (load_source checks it)
     storage.write_part(out, storage.PROBLEMS, key, problem_rows(*args, seq))
+    return seq
+
+
+class SourceFailed(Exception):
+    """The replay source of a scenario could not be made within the job time limit."""
+
+    def __init__(self, outcome: str, message: str) -> None:
+        super().__init__(message)
+        self.outcome = outcome
+
+
+def _source_child(
+    conn: mpc.Connection, parent_pid: int, out: Path, api: Any, name: str, scenario: Any
+) -> None:
+    """Forked: make the replay source of ``name`` (its parts on disk), then report."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent()
+    if os.getppid() != parent_pid:
+        os._exit(1)
+    try:
+        make_source(out, api, name, scenario)
+        conn.send(("ok", ""))
+    except OSError as exc:  # disk full, file size limit: the run's problem, not the job's
+        conn.send(("oserror", (exc.errno, exc.strerror or str(exc), exc.filename)))
+    except BaseException:  # noqa: BLE001 - back to the parent as text
+        conn.send(("error", traceback.format_exc(limit=20)))
+    conn.close()
+
+
+def make_source_bounded(
+    ctx: Any, out: Path, api: Any, name: str, scenario: Any, timeout: float
+) -> worker.QPSequence:
+    """``make_source`` in a forked process under ``timeout`` seconds (the job time limit):
+    a scenario of millions of steps, or a reference that never returns, costs its jobs,
+    not the run. Raises ``SourceFailed`` (outcome ``timed_out``, ``crashed`` or ``error``)."""
+    ours, theirs = ctx.Pipe(duplex=False)
+    proc = ctx.Process(
+        target=_source_child,
+        name=f"bench-source:{name}",
+        args=(theirs, os.getpid(), out, api, name, scenario),
+        daemon=True,
+    )
+    proc.start()
+    theirs.close()
+    try:
+        if not ours.poll(timeout):
+            proc.kill()
+            proc.join()
+            storage.drop_parts(out, storage.source_key(name))
+            raise SourceFailed(
+                "timed_out",
+                f"the replay source of {name!r} (the reference's closed loop) did not finish "
+                f"within the time limit of {timeout:g} s",
+            )
+        try:
+            status, text = ours.recv()
+        except (EOFError, OSError):
+            proc.join()
+            raise SourceFailed(
+                "crashed", f"the replay source of {name!r}: its process died ({proc.exitcode})"
+            ) from None
+    finally:
+        ours.close()
+    proc.join()
+    if status == "oserror":  # raised in the parent: a write failure ends the run
+        errno, strerror, filename = text
+        raise OSError(errno, strerror, filename)
+    if status != "ok":
+        last = text.strip().splitlines()[-1] if text.strip() else "failed"
+        raise SourceFailed("error", f"the replay source of {name!r}: {last}")
+    seq = load_source(out, name)
+    if seq is None:  # pragma: no cover - the child reported success
+        raise SourceFailed("error", f"the replay source of {name!r} was not written")
     return seq
 
 
@@ -284,6 +358,7 @@ class Runner:
         self.resume = resume
         self._log = log
         self.sequences: dict[str, worker.QPSequence] = {}
+        self._rebuild: set[str] = set()  # scenarios whose replay source --resume remakes
         self.ctx = mp.get_context("fork")
 
     # -- logging / progress
@@ -327,7 +402,14 @@ class Runner:
                     )
             now = meta.scenario_descriptions(self.scenarios)
             for name, d in now.items():
-                was = m.get("scenarios", {}).get(name, {}).get("sha256")
+                stored = m.get("scenarios", {}).get(name, {})
+                was = stored.get("sha256")
+                was_content = stored.get("content_sha256")
+                if was_content is not None and d["content_sha256"] != was_content:
+                    raise RunError(
+                        f"--resume: scenario {name!r} changed since the run in {self.out} "
+                        f"started ({d['source']} or a file it inherits from); start a new run"
+                    )
                 if was is not None and d["sha256"] != was:
                     raise RunError(
                         f"--resume: scenario {name!r} changed since the run in {self.out} started "
@@ -411,7 +493,9 @@ class Runner:
         if name not in self.sequences:
             seq = load_source(self.out, name)
             if seq is None:
-                seq = make_source(self.out, self.api, name, self.scenarios[name])
+                seq = make_source_bounded(
+                    self.ctx, self.out, self.api, name, self.scenarios[name], self.opts.timeout
+                )
             self.sequences[name] = seq
         return self.sequences[name]
 
@@ -508,31 +592,33 @@ class Runner:
         assert job is not None, "a slot finishes only the job it runs"
         wall = time.monotonic() - slot.started
         slot.job = None
+        counts: dict[str, int] = {}
         if payload is not None:
-            key = job.job_id
-            storage.write_part(self.out, storage.STEPS, key, payload.steps)
-            for name, df in (
-                (storage.PROBLEMS, payload.problems),
-                (storage.TRAJECTORIES, payload.trajectories),
-                (storage.RUNS, payload.runs),
-            ):
-                if df is not None:
-                    storage.write_part(self.out, name, key, df)
+            counts = storage.write_job_parts(
+                self.out,
+                job.job_id,
+                {
+                    storage.STEPS: payload.steps,
+                    storage.PROBLEMS: payload.problems,
+                    storage.TRAJECTORIES: payload.trajectories,
+                    storage.RUNS: payload.runs,
+                },
+            )
         else:
             storage.drop_parts(self.out, job.job_id)
         self._write_reproducer(job, outcome, payload)
-        ledger.add(
-            job_row(
-                job,
-                outcome,
-                message,
-                wall,
-                repeats=payload.repeats if payload is not None else 0,
-                worker_pid=pid,
-                timing=self.opts.parallel == 1,
-                finished=meta.utc_now(),
-            )
+        row = job_row(
+            job,
+            outcome,
+            message,
+            wall,
+            repeats=payload.repeats if payload is not None else 0,
+            worker_pid=pid,
+            timing=self.opts.parallel == 1,
+            finished=meta.utc_now(),
         )
+        row["parts"] = json.dumps(counts, sort_keys=True)
+        ledger.add(row)
         result.outcomes[outcome] = result.outcomes.get(outcome, 0) + 1
         first = message.strip().splitlines()[-1] if message.strip() else ""
         if outcome != "done":
@@ -567,19 +653,74 @@ class Runner:
             When the folder cannot be used: not empty without resume, no meta.json on
             resume, not writable, or a plan or scenario that differs from the stored one.
         """
+        with lock.FolderLock(self.out):  # one writer per folder (RunError if taken)
+            return self._run()
+
+    def _repair(self, ledger: storage.Ledger) -> None:
+        """``--resume``: forget the finished jobs whose parts are missing or damaged (and
+        drop their parts, and a damaged replay source), naming each, so they run again."""
+        try:
+            damage = results_folder.verify(self.out, ledger)
+        except storage.StorageError as exc:
+            raise RunError(f"--resume: {exc}") from None
+        for key in dict.fromkeys(d.key for d in damage):
+            what = "; ".join(str(d) for d in damage if d.key == key)
+            self.log(f"--resume: redoing {what}")
+            storage.drop_parts(self.out, key)
+            if any(d.source for d in damage if d.key == key):
+                # rebuilt below (the reference's closed loop is deterministic: the same QPs)
+                self._rebuild.update(
+                    j.scenario for j in self.jobs if storage.source_key(j.scenario) == key
+                )
+            else:
+                ledger.remove(key)
+
+    def _record_unrun(
+        self, job: Job, exc: SourceFailed, ledger: storage.Ledger, result: RunResult
+    ) -> None:
+        """The ledger row of a job that could not start: its replay source failed."""
+        row = job_row(
+            job,
+            exc.outcome,
+            str(exc),
+            0.0,
+            repeats=0,
+            worker_pid=0,
+            timing=self.opts.parallel == 1,
+            finished=meta.utc_now(),
+        )
+        row["parts"] = "{}"
+        ledger.add(row)
+        result.outcomes[exc.outcome] = result.outcomes.get(exc.outcome, 0) + 1
+        result.failed.append((job.job_id, exc.outcome, str(exc)))
+
+    def _run(self) -> RunResult:
         t0 = time.monotonic()
         prepare_out_dir(self.out, self.resume)
         self._keep_scenario_files()
         m = self._write_meta_start()
-        ledger = storage.Ledger(self.out)
+        try:
+            ledger = storage.Ledger(self.out)
+        except storage.StorageError as exc:
+            raise RunError(str(exc)) from None
+        if self.resume:
+            self._repair(ledger)
         done = ledger.done_ids()
         pending = [j for j in self.jobs if j.job_id not in done]
         result = RunResult(self.out, planned=len(self.jobs), skipped=len(self.jobs) - len(pending))
         slots: list[_Slot] = []
         old_term = signal.signal(signal.SIGTERM, _raise_interrupt)
         try:
-            for name in dict.fromkeys(j.scenario for j in pending):
-                self._sequence(name)
+            failed: dict[str, SourceFailed] = {}
+            for name in dict.fromkeys([j.scenario for j in pending] + sorted(self._rebuild)):
+                try:
+                    self._sequence(name)
+                except SourceFailed as exc:
+                    failed[name] = exc
+                    self.log(f"{name}: {exc.outcome}: {exc}")
+            for job in [j for j in pending if j.scenario in failed]:
+                self._record_unrun(job, failed[job.scenario], ledger, result)
+            pending = [j for j in pending if j.scenario not in failed]
             self._open_bar(len(self.jobs), result.skipped)
             # Everything the parent holds (imports, sequences) goes to the permanent
             # generation: a worker's gc.collect() then scans only the job's own objects

@@ -6,6 +6,12 @@ forgets it. Subclasses implement ``_solve`` and, if they keep state, ``_reset``.
 ``solve`` never raises on a numerical failure: any exception from the library becomes a
 ``Solution`` with status ``error`` and the message in ``info``.
 
+``solve`` never passes a library's claim through unchecked: an ``optimal`` whose
+independent residuals (``solvers.kkt``) exceed the profile's tolerance becomes
+``inaccurate`` (the claim kept in ``info["claimed_status"]``, the residuals in
+``info["claim_check"]``). Every solve runs under the per-solve limits of ``profiles.toml``
+(``[limits]``); a failure that used up the time limit is reported as ``time_limit``.
+
 Every solver belongs to one family (``Solver.family``): ``"exact"`` (the reference, the
 yardstick), ``"library"`` (the adapters in ``solvers.adapters``) or ``"network"`` (the
 neural networks in ``solvers.networks``).
@@ -17,6 +23,10 @@ import time
 from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING, Any, ClassVar
 
+import numpy as np
+
+from .claims import claim_residuals
+from .kkt import residuals
 from .problem import StepQP
 from .solution import Solution, Status
 
@@ -27,6 +37,12 @@ if TYPE_CHECKING:
 FAMILIES = ("exact", "library", "network")
 
 clock = time.perf_counter  # one clock for every adapter's timings
+
+
+#: a vector reported as a solution of a problem with rows C u <= d that violates a row by
+#: more than this (relative to max(1, |d_j|)) is a wrong claim, not an inaccuracy: measured,
+#: casadi-daqp reports success on 0 u <= -1 and returns a point (it drops zero rows)
+ROW_CLAIM_TOL = 1e-3
 
 
 class Solver(ABC):
@@ -73,10 +89,23 @@ class Solver(ABC):
     bare_loop: ClassVar[type[BareLoop] | None] = None
 
     def __init__(self, profile: str = "default", **settings: Any) -> None:
-        from .profiles import settings_for
+        from .profiles import get, limit_settings, settings_for
 
         self.profile = profile
-        self.settings: dict[str, Any] = {**settings_for(self.name, profile), **settings}
+        self.tolerance = get(profile).tolerance
+        bounds = limit_settings(self.name)
+        self.settings: dict[str, Any] = {
+            **bounds,
+            **settings_for(self.name, profile),
+            **settings,
+        }
+        # the effective time limit (s): the time options among the limit options, as set
+        times = [
+            float(self.settings[k])
+            for k in bounds
+            if "time" in k.lower() and isinstance(self.settings.get(k), (int, float))
+        ]
+        self.time_limit: float | None = max(times) if times else None
         self.reset()
 
     def reset(self) -> None:
@@ -110,10 +139,64 @@ class Solver(ABC):
         if not isinstance(qp, StepQP):
             raise TypeError(f"{self.name}.solve: expected a StepQP, got {type(qp).__name__}")
         try:
-            return self._solve(qp)
+            sol = self._solve(qp)
         except Exception as exc:  # a library failure is a result, not a crash
             self.reset()
             return Solution(Status.ERROR, info={"exception": f"{type(exc).__name__}: {exc}"})
+        return self._checked(qp, sol)
+
+    def _checked(self, qp: StepQP, sol: Solution) -> Solution:
+        """The library's claim held against the independent residuals (see module doc).
+
+        An ``optimal`` is kept only if the equality and bound residuals are within the
+        profile's tolerance and the stationarity residual within the tolerance times
+        ``max(1, 2 max G)`` (the gradient an error of that size in u makes); otherwise the
+        status becomes ``inaccurate``. A failure (``error`` or ``max_iter``) whose solve
+        time reached the solver's time limit becomes ``time_limit``. With rows ``C u <= d``,
+        a vector that violates a row grossly (``ROW_CLAIM_TOL``) is no solution at all: the
+        status becomes ``error``, the library's word kept in ``info["claimed_status"]``.
+        """
+        if sol.ok and sol.u is not None and qp.has_inequalities:
+            gross = _gross_row_violation(qp, sol.u)
+            if gross:
+                info = {**sol.info, "claimed_status": sol.status.value, "reason": gross}
+                return Solution(
+                    Status.ERROR,
+                    iterations=sol.iterations,
+                    setup_time=sol.setup_time,
+                    solve_time=sol.solve_time,
+                    info=info,
+                )
+        if sol.status is Status.OPTIMAL and sol.u is not None:
+            tol = self.tolerance
+            eq, bound, stat, stat_tol = claim_residuals(
+                qp.G, qp.uhat, qp.A, qp.b, qp.lb, qp.ub, sol.u, tol
+            )
+            rows = 0.0
+            if qp.has_inequalities:
+                # rows C u <= d: the compiled kernel knows none, so the independent
+                # residuals (row multipliers >= 0 estimated with the bound ones) judge
+                res = residuals(qp, sol.u, active_tol=tol)
+                eq, bound, rows, stat = res.equality, res.bound, res.inequality, res.stationarity
+            if max(eq, bound, rows) > tol or stat > stat_tol:
+                sol.info["claimed_status"] = sol.status.value
+                sol.info["claim_check"] = {
+                    "equality": eq,
+                    "bound": bound,
+                    "inequality": rows,
+                    "stationarity": stat,
+                    "tolerance": tol,
+                }
+                sol.status = Status.INACCURATE
+        elif (
+            sol.status in (Status.ERROR, Status.MAX_ITER)
+            and self.time_limit is not None
+            and sol.solve_time >= 0.95 * self.time_limit
+        ):
+            sol.info["claimed_status"] = sol.status.value
+            sol.info["reason"] = f"solve stopped at its time limit of {self.time_limit:g} s"
+            sol.status = Status.TIME_LIMIT
+        return sol
 
     @abstractmethod
     def _solve(self, qp: StepQP) -> Solution:
@@ -124,3 +207,15 @@ class Solver(ABC):
             f"{type(self).__name__}(name={self.name!r}, profile={self.profile!r}, "
             f"settings={self.settings!r})"
         )
+
+
+def _gross_row_violation(qp: StepQP, u: np.ndarray) -> str:
+    """Why ``u`` is no solution of ``qp``'s rows ``C u <= d`` at all (a row violated by
+    more than ``ROW_CLAIM_TOL`` relative to ``max(1, |d_j|)``), or "" when it is not."""
+    assert qp.C is not None and qp.d is not None
+    excess = (qp.C @ u - qp.d) / np.maximum(1.0, np.abs(qp.d))
+    j = int(np.argmax(excess))
+    if excess[j] <= ROW_CLAIM_TOL:
+        return ""
+    size = float(qp.C[j] @ u - qp.d[j])
+    return f"reported as a solution but violates row {j} of C u <= d by {size:.3g}"

@@ -61,12 +61,27 @@ def solve_on_active_set(
         d = 1.0 / np.sqrt(qp.G[free])
         y, *_ = np.linalg.lstsq(Af * d, r - Af @ uh, rcond=None)
         u[free] = uh + d * y
+        # one refinement step: with |uhat| >> |u| the sum above cancels; the correction
+        # (in the G-weighted row space, so stationarity is kept) restores A u = b
+        z, *_ = np.linalg.lstsq(Af * d, r - Af @ u[free], rcond=None)
+        u[free] += d * z
     eq = float(np.max(np.abs(qp.A @ u - qp.b))) if qp.m else 0.0
     return u, eq
 
 
 def _scale(qp: StepQP) -> float:
+    """Magnitude of the data (uhat included): the scale of the cost gradient."""
     finite = np.concatenate([qp.b, qp.lb[np.isfinite(qp.lb)], qp.ub[np.isfinite(qp.ub)], qp.uhat])
+    if qp.d is not None:
+        finite = np.concatenate([finite, qp.d])
+    return max(1.0, float(np.max(np.abs(finite), initial=0.0)))
+
+
+def _primal_scale(qp: StepQP) -> float:
+    """Magnitude of what a residual of ``A u = b``, ``lb <= u <= ub`` (and ``C u <= d``) is
+    made of, uhat excluded: a target of 1e10 must not loosen the feasibility test to 1
+    (issue 10). A candidate far from the box adds its own ``|A| |u|`` (``_solve_states``)."""
+    finite = np.concatenate([qp.b, qp.lb[np.isfinite(qp.lb)], qp.ub[np.isfinite(qp.ub)]])
     if qp.d is not None:
         finite = np.concatenate([finite, qp.d])
     return max(1.0, float(np.max(np.abs(finite), initial=0.0)))
@@ -111,10 +126,8 @@ def enumerate_active_sets(qp: StepQP, feas_tol: float) -> tuple[np.ndarray | Non
     S = S[keep]
     if qp.has_inequalities:
         return _enumerate_with_rows(qp, S, feas_tol)
-    u, eq = _solve_states(qp, S)
-    ok = (
-        (eq <= feas_tol) & (u >= qp.lb - feas_tol).all(axis=1) & (u <= qp.ub + feas_tol).all(axis=1)
-    )
+    u, eq, eq_tol = _solve_states(qp, S, feas_tol)
+    ok = (eq <= eq_tol) & (u >= qp.lb - feas_tol).all(axis=1) & (u <= qp.ub + feas_tol).all(axis=1)
     info = {"method": "enumeration", "active_sets_tried": int(len(S))}
     if not ok.any():
         return None, info
@@ -124,9 +137,12 @@ def enumerate_active_sets(qp: StepQP, feas_tol: float) -> tuple[np.ndarray | Non
     return np.clip(u[k], qp.lb, qp.ub), info
 
 
-def _solve_states(qp: StepQP, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The equality-constrained minimiser for every bound state in ``S`` (K, n), and its
-    equality residual: (u (K, n), eq (K,)). Inequality rows of ``qp`` are ignored."""
+def _solve_states(
+    qp: StepQP, S: np.ndarray, feas_tol: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The equality-constrained minimiser for every bound state in ``S`` (K, n), its
+    equality residual and the residual each may have: (u (K, n), eq (K,), eq_tol (K,)).
+    Inequality rows of ``qp`` are ignored."""
     fixed = S > 0
     values = np.where(fixed, np.where(S == 1, qp.lb, qp.ub), 0.0)  # (K, n)
     u = np.where(fixed, values, qp.uhat)
@@ -134,12 +150,20 @@ def _solve_states(qp: StepQP, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         d = 1.0 / np.sqrt(qp.G)
         r = qp.b - u @ qp.A.T  # (K, m)
         M = qp.A[None, :, :] * np.where(fixed, 0.0, d)[:, None, :]  # (K, m, n): A_f D
-        y = np.einsum("knm,km->kn", np.linalg.pinv(M), r)
+        pinv = np.linalg.pinv(M)
+        y = np.einsum("knm,km->kn", pinv, r)
         u = np.where(fixed, values, qp.uhat + d * y)
+        # one refinement step (as in solve_on_active_set): restores A u = b where a huge
+        # uhat made the sum above cancel
+        z = np.einsum("knm,km->kn", pinv, qp.b - u @ qp.A.T)
+        u = np.where(fixed, values, u + d * z)
         eq = np.abs(u @ qp.A.T - qp.b).max(axis=1)
+        # a candidate far outside the box rounds at its own magnitude
+        eq_tol = np.maximum(feas_tol, 1e-10 * np.abs(qp.A).max() * np.abs(u).max(axis=1))
     else:
         eq = np.zeros(len(S))
-    return u, eq
+        eq_tol = np.full(len(S), feas_tol)
+    return u, eq, eq_tol
 
 
 def _enumerate_with_rows(
@@ -155,10 +179,10 @@ def _enumerate_with_rows(
     for subset in itertools.product((False, True), repeat=p):
         rows = np.array(subset, dtype=bool)
         sub = with_rows_as_equalities(qp, rows)
-        u, eq = _solve_states(sub, S)
+        u, eq, eq_tol = _solve_states(sub, S, feas_tol)
         tried += len(S)
         ok = (
-            (eq <= feas_tol)
+            (eq <= eq_tol)
             & (u >= qp.lb - feas_tol).all(axis=1)
             & (u <= qp.ub + feas_tol).all(axis=1)
             & (u @ qp.C.T <= qp.d + tol_rows).all(axis=1)
@@ -196,7 +220,7 @@ class ReferenceSolver(Solver):
         enumerate_up_to = int(self.settings.get("enumerate_up_to", 5))
         fallback_up_to = int(self.settings.get("enumerate_fallback_up_to", 8))
         enumerate_sets = int(self.settings.get("enumerate_sets", 20000))
-        feas_tol = 1e-10 * _scale(qp)
+        feas_tol = 1e-10 * _primal_scale(qp)
         t0 = clock()
         small = qp.n <= enumerate_up_to
         if qp.has_inequalities:
@@ -245,7 +269,8 @@ class ReferenceSolver(Solver):
         """The KKT conditions hold to ``kkt_tol`` (relative to the problem's scale)."""
         kkt_tol = float(self.settings.get("kkt_tol", 1e-9))
         scale = _scale(qp) * max(1.0, float(np.max(qp.G)))
-        return bool(res.primal <= kkt_tol * _scale(qp) and res.stationarity <= kkt_tol * scale)
+        primal = _primal_scale(qp) * max(1.0, float(np.abs(qp.A).max(initial=0.0)))
+        return bool(res.primal <= kkt_tol * primal and res.stationarity <= kkt_tol * scale)
 
     def _verified(self, qp: StepQP, feas_tol: float) -> tuple[np.ndarray | None, dict]:
         import quadprog  # dense dual active-set, exact up to rounding on small problems

@@ -292,3 +292,14 @@ def test_focused_and_summary_only_reports(tmp_path):
         report.write_report(small_run(), tmp_path / "x", solvers=["nope"], summary_only=True)
     with pytest.raises(ReportError, match="--family 'nope'.*case_i"):
         report.write_report(small_run(), tmp_path / "x", families=["nope"], summary_only=True)
+
+
+def test_the_animation_is_sampled_to_a_fixed_frame_budget():
+    """Issue 10, class 6: a 16,000-step run's GIF once grew without bound."""
+    from bench.report.animation import MAX_FRAMES, frame_stride
+
+    assert frame_stride(100, 4) == 4
+    for steps in (1_000, 16_000, 2_000_000):
+        stride = frame_stride(steps, 4)
+        frames = len(range(0, steps + 1, stride)) + 1  # the last pose is always added
+        assert frames <= MAX_FRAMES, steps

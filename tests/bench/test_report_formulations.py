@@ -9,12 +9,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import solvers
 from bench import storage
 from bench.report import formulations
 from bench.report.document import to_markdown
 from bench.results import read_results
-from bench.rows import job_row
+from bench.rows import job_row, problem_rows
 from bench.suites import Job
+from bench.worker import QPSequence
+from solvers import StepQP
 
 DT = 0.1  # s
 KINDS = {"s": "fuzzy_weighting", "s@velocity_damper": "velocity_damper"}
@@ -77,7 +80,23 @@ def folder(tmp_path):
         run = {**keys, "steps": 3, "max_path_error": 1e-4, "rms_path_error": 1e-5}
         run |= {"min_clearance": clear, "min_clearance_per_link": [clear]}
         run |= {"collisions": coll, "fallbacks": fb}
-        storage.write_part(tmp_path, storage.RUNS, f"{sc}/{so}/mid/cl", pd.DataFrame([run]))
+        storage.write_part(
+            tmp_path, storage.RUNS, f"{sc}/{so}/mid/closed_loop", pd.DataFrame([run])
+        )
+    # every replayed scenario's replay source, as the runner writes it (the reader
+    # verifies the folder against the ledger: issue 10)
+    for sc in dict.fromkeys(sc for sc, _ in CASES):
+        key = storage.source_key(sc)
+        src = {"scenario": sc, "solver": "reference", "profile": "default", "mode": "closed_loop"}
+        storage.write_part(tmp_path, storage.TRAJECTORIES, key, pd.DataFrame([{**src, "step": 0}]))
+        run = {**src, "steps": 1, "max_path_error": 0.0, "rms_path_error": 0.0}
+        run |= {"min_clearance": 1.0, "min_clearance_per_link": [1.0]}
+        run |= {"collisions": 0, "fallbacks": 0}
+        storage.write_part(tmp_path, storage.RUNS, key, pd.DataFrame([run]))
+        qp = StepQP(G=[1.0], uhat=[0.0], A=np.zeros((0, 1)), b=[], lb=[-1.0], ub=[1.0])
+        seq = QPSequence([qp], [solvers.solve(qp, "reference")])
+        problems = problem_rows(sc, "reference", "default", "closed_loop", seq)
+        storage.write_part(tmp_path, storage.PROBLEMS, key, problems)
     meta = {"scenarios": {s: {"formulation": k} for s, k in KINDS.items()}, "profiles": {}}
     storage.write_json_atomic(meta, tmp_path / "meta.json")
     return tmp_path

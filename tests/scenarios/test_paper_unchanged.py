@@ -1,7 +1,7 @@
 """The paper cases give bit-for-bit the answers they gave before the n-link generalisation.
 
 A golden-file test by design: ``data/paper_fingerprints.txt`` holds the digests printed by
-``docs/tools/paper_fingerprint.py`` at commit f4fc55a (before issue 13); the generalised
+``docs/tools/paper_fingerprint.py`` (provenance in that data file); the
 model (any n, any number of obstacles, path objects) must reproduce every step's QP,
 reference answer and configuration exactly.
 """
