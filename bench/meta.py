@@ -150,6 +150,38 @@ def collect(
     }
 
 
+def host_info() -> dict[str, Any]:
+    """This machine as meta.json's ``cluster.hosts`` describes each host."""
+    return {"cpu_model": cpu_model(), "cpu_count": _cpu_count(), "platform": platform.platform()}
+
+
+def local_cluster(parallel: int) -> dict[str, Any]:
+    """meta.json's ``cluster`` for the embedded runner: forked workers on this host."""
+    import socket
+
+    return {
+        "engine": "local",
+        "workers": parallel,
+        "hosts": {socket.gethostname(): {**host_info(), "workers": parallel}},
+    }
+
+
+def cluster_hosts(m: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Every host meta.json ``m`` describes (the run's cluster and each resume's), by name.
+
+    A host seen again in a later resume keeps its later description. Results written
+    before meta.json had ``cluster`` give their one machine under the name ``""``.
+    """
+    clusters = [m.get("cluster")] + [r.get("cluster") for r in m.get("resumed", [])]
+    hosts: dict[str, dict[str, Any]] = {}
+    for c in clusters:
+        if isinstance(c, dict):
+            hosts.update(c.get("hosts", {}))
+    if not hosts:
+        hosts[""] = {"cpu_model": m.get("cpu_model"), "cpu_count": m.get("cpu_count")}
+    return hosts
+
+
 def _cpu_count() -> int | None:
     import os
 

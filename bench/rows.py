@@ -163,8 +163,14 @@ def job_row(
     worker_pid: int,
     timing: bool,
     finished: str,
+    host: str = "",
+    worker: str = "",
 ) -> dict[str, Any]:
-    """The ``jobs.parquet`` ledger row of one finished job (any outcome); ``wall_time`` s."""
+    """The ``jobs.parquet`` ledger row of one finished job (any outcome); ``wall_time`` s.
+
+    ``host``: the machine the job ran on (its host name); ``worker``: what ran it there
+    (``local`` for the embedded runner, the Dask worker's address otherwise; empty when
+    unknown)."""
     return {
         "job_id": job.job_id,
         "scenario": job.scenario,
@@ -178,4 +184,6 @@ def job_row(
         "worker_pid": worker_pid,
         "timing": timing,
         "finished": finished,
+        "host": host,
+        "worker": worker,
     }

@@ -25,6 +25,7 @@ import multiprocessing as mp
 import multiprocessing.connection as mpc
 import os
 import signal
+import socket
 import sys
 import time
 import traceback
@@ -59,6 +60,10 @@ TIMING_NOTES = [
     "timing=false",
     "BLAS/OpenMP pools limited to one thread in the workers (threadpoolctl) when available",
 ]
+
+
+#: the host name the local runner records in jobs.parquet's ``host``
+HOST = socket.gethostname()
 
 
 @dataclass
@@ -287,6 +292,7 @@ class Runner:
         self._log = log
         self.sequences: dict[str, worker.QPSequence] = {}
         self.ctx = mp.get_context("fork")
+        self._slots: list[_Slot] = []
 
     # -- logging / progress
     def log(self, msg: str) -> None:
@@ -347,12 +353,14 @@ class Runner:
                     "command": self.argv,
                     "timeout": self.opts.timeout,
                     "parallel": self.opts.parallel,
+                    "cluster": self.cluster_meta(),
                 }
             )
             m["finished"] = None
         else:
             names = sorted({j.solver for j in self.jobs} | {storage.REFERENCE})
             m = meta.collect(self.argv, plan, names, self.scenarios, TIMING_NOTES)
+            m["cluster"] = self.cluster_meta()
         storage.write_json_atomic(m, self.out / "meta.json")
         return m
 
@@ -469,6 +477,32 @@ class Runner:
         assert job is not None, "a slot finishes only the job it runs"
         wall = time.monotonic() - slot.started
         slot.job = None
+        self.record(job, outcome, message, wall, payload, ledger, result, pid, HOST, "local")
+
+    # -- what every engine does with a finished job
+    def timing(self) -> bool:
+        """Whether this run's jobs are timing jobs (one at a time) or accuracy-only."""
+        return self.opts.parallel == 1
+
+    def cluster_meta(self) -> dict[str, Any]:
+        """meta.json's ``cluster``: the engine, its workers and the hosts they ran on."""
+        return meta.local_cluster(self.opts.parallel)
+
+    def record(
+        self,
+        job: Job,
+        outcome: str,
+        message: str,
+        wall: float,
+        payload: worker.JobResult | None,
+        ledger: storage.Ledger,
+        result: RunResult,
+        pid: int,
+        host: str,
+        worker_name: str,
+    ) -> None:
+        """Write a finished job's parts (atomically; none unless done), then its ledger
+        row; count it, log it and move the progress bar. ``wall`` in s."""
         if payload is not None:
             key = job.job_id
             storage.write_part(self.out, storage.STEPS, key, payload.steps)
@@ -489,8 +523,10 @@ class Runner:
                 wall,
                 repeats=payload.repeats if payload is not None else 0,
                 worker_pid=pid,
-                timing=self.opts.parallel == 1,
+                timing=self.timing(),
                 finished=meta.utc_now(),
+                host=host,
+                worker=worker_name,
             )
         )
         result.outcomes[outcome] = result.outcomes.get(outcome, 0) + 1
@@ -504,6 +540,53 @@ class Runner:
             self.log(line)
         if self._bar is not None:
             self._bar.update(1)
+
+    def execute(self, pending: list[Job], ledger: storage.Ledger, result: RunResult) -> None:
+        """Run ``pending`` in forked workers, recording each job as it ends (``record``)."""
+        # Everything the parent holds (imports, sequences) goes to the permanent
+        # generation: a worker's gc.collect() then scans only the job's own objects
+        # (60-800 ms per collection otherwise), and forked pages stay shared.
+        gc.collect()
+        gc.freeze()
+        slots = self._slots = []
+        groups: dict[str, list[Job]] = {}
+        for job in pending:  # one worker per solver, its jobs in the planned order
+            groups.setdefault(job.solver, []).append(job)
+        waiting = list(groups.values())
+        while waiting or slots:
+            while waiting and len(slots) < self.opts.parallel:
+                slot = _Slot(queue=waiting.pop(0))
+                if self._dispatch(slot):
+                    slots.append(slot)
+            timeout = max(0.0, min(s.deadline for s in slots) - time.monotonic())
+            ready = set(mpc.wait([s.conn for s in slots], timeout=timeout))
+            now = time.monotonic()
+            for slot in list(slots):
+                if slot.conn in ready:
+                    pid = slot.proc.pid
+                    self._finish(slot, pid, ledger, result, *self._collect(slot))
+                elif slot.deadline <= now:
+                    pid = slot.proc.pid
+                    self._discard(slot)
+                    self._finish(
+                        slot,
+                        pid,
+                        ledger,
+                        result,
+                        "timed_out",
+                        f"no result within the time limit of {self.opts.timeout:g} s (worker "
+                        "killed)",
+                        None,
+                    )
+                else:
+                    continue
+                if not self._dispatch(slot):
+                    slots.remove(slot)
+
+    def abort(self) -> None:
+        """Ctrl-C / SIGTERM: stop the jobs in flight (their results are lost)."""
+        for slot in self._slots:
+            self._discard(slot)
 
     def run(self) -> RunResult:
         """Run the pending jobs into the results folder; see the module docstring.
@@ -534,54 +617,15 @@ class Runner:
         done = ledger.done_ids()
         pending = [j for j in self.jobs if j.job_id not in done]
         result = RunResult(self.out, planned=len(self.jobs), skipped=len(self.jobs) - len(pending))
-        slots: list[_Slot] = []
         old_term = signal.signal(signal.SIGTERM, _raise_interrupt)
         try:
             for name in dict.fromkeys(j.scenario for j in pending):
                 self._sequence(name)
             self._open_bar(len(self.jobs), result.skipped)
-            # Everything the parent holds (imports, sequences) goes to the permanent
-            # generation: a worker's gc.collect() then scans only the job's own objects
-            # (60-800 ms per collection otherwise), and forked pages stay shared.
-            gc.collect()
-            gc.freeze()
-            groups: dict[str, list[Job]] = {}
-            for job in pending:  # one worker per solver, its jobs in the planned order
-                groups.setdefault(job.solver, []).append(job)
-            waiting = list(groups.values())
-            while waiting or slots:
-                while waiting and len(slots) < self.opts.parallel:
-                    slot = _Slot(queue=waiting.pop(0))
-                    if self._dispatch(slot):
-                        slots.append(slot)
-                timeout = max(0.0, min(s.deadline for s in slots) - time.monotonic())
-                ready = set(mpc.wait([s.conn for s in slots], timeout=timeout))
-                now = time.monotonic()
-                for slot in list(slots):
-                    if slot.conn in ready:
-                        pid = slot.proc.pid
-                        self._finish(slot, pid, ledger, result, *self._collect(slot))
-                    elif slot.deadline <= now:
-                        pid = slot.proc.pid
-                        self._discard(slot)
-                        self._finish(
-                            slot,
-                            pid,
-                            ledger,
-                            result,
-                            "timed_out",
-                            f"no result within the time limit of {self.opts.timeout:g} s (worker "
-                            "killed)",
-                            None,
-                        )
-                    else:
-                        continue
-                    if not self._dispatch(slot):
-                        slots.remove(slot)
+            self.execute(pending, ledger, result)
         except KeyboardInterrupt:
             result.interrupted = True
-            for slot in slots:
-                self._discard(slot)
+            self.abort()
             self.log(
                 f"interrupted: {len(ledger.rows)} of {len(self.jobs)} jobs kept in {self.out}; "
                 f"finish with: python -m bench run --resume --out {self.out}"

@@ -51,6 +51,8 @@ SCHEMAS: dict[str, pa.Schema] = {
             ("worker_pid", pa.int64()),
             ("timing", pa.bool_()),
             ("finished", _str),
+            ("host", _str),
+            ("worker", _str),
         ]
     ),
     STEPS: pa.schema(
