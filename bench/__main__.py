@@ -4,4 +4,6 @@ import sys
 
 from bench.cli import main
 
-sys.exit(main())
+# guarded: Dask's worker processes (spawned) import this module as ``__mp_main__``
+if __name__ == "__main__":
+    sys.exit(main())

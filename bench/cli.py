@@ -51,6 +51,47 @@ _budget = _number(float, lambda v: 0 <= v < float("inf"), "seconds >= 0 (0: no b
 _positive_float = _number(float, lambda v: 0 < v < float("inf"), "a positive number of seconds")
 
 
+def _add_cluster_options(r: argparse.ArgumentParser) -> None:
+    """``run``'s Dask options (bench.distributed; docs/DISTRIBUTED.md)."""
+    from .distributed import parse_cluster
+
+    def cluster(text: str) -> int:
+        try:
+            return parse_cluster(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    g = r.add_mutually_exclusive_group()
+    g.add_argument(
+        "--cluster",
+        type=cluster,
+        default=None,
+        metavar="local:N",
+        help="run the jobs on a Dask LocalCluster of N single-threaded workers (N > 1: "
+        "accuracy only, rows timing=false)",
+    )
+    g.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run the jobs on the Dask cluster of this scheduler (e.g. tcp://host:8786)",
+    )
+    r.add_argument(
+        "--connect-timeout",
+        type=_positive_float,
+        default=10.0,
+        metavar="S",
+        help="with --scheduler: give up after S s without a scheduler or a usable worker "
+        "(default 10)",
+    )
+    r.add_argument(
+        "--accuracy-only",
+        action="store_true",
+        help="with --cluster/--scheduler: jobs side by side on any worker, rows timing=false "
+        "(default: timing jobs, one at a time per worker holding the resource timing=1)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .suites import MODES, SUITES
 
@@ -137,6 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="seed for random and numpy.random in each worker (default 0)",
     )
     r.add_argument("--quiet", action="store_true", help="no progress bar: one log line per job")
+    _add_cluster_options(r)
 
     rep = sub.add_parser("report", help="write the Markdown report of a results folder")
     rep.add_argument("results_dir", type=Path)
@@ -300,9 +342,28 @@ def cmd_run(
         quiet=args.quiet,
     )
     out = args.out or Path("results") / f"{suite}-{datetime.now(timezone.utc):%Y%m%dT%H%M%SZ}"
-    r = runner.Runner(
-        out, suite, jobs, loaded, opts, api, argv=[PROG, *argv], resume=args.resume, log=log
-    )
+    run_args = (out, suite, jobs, loaded, opts, api)
+    run_kwargs: dict[str, Any] = {"argv": [PROG, *argv], "resume": args.resume, "log": log}
+    r: runner.Runner
+    if args.cluster is not None or args.scheduler is not None:
+        from .distributed import ClusterOptions, DaskRunner
+
+        if args.jobs != 1:
+            raise UsageError(
+                "--jobs is the local runner's; with --cluster local:N the workers are N, with "
+                "--scheduler the cluster's (--accuracy-only runs them side by side)"
+            )
+        c = ClusterOptions(
+            local_workers=args.cluster,
+            scheduler=args.scheduler,
+            connect_timeout=args.connect_timeout,
+            accuracy_only=args.accuracy_only,
+        )
+        r = DaskRunner(*run_args, cluster=c, **run_kwargs)
+    elif args.accuracy_only:
+        raise UsageError("--accuracy-only is for --cluster/--scheduler; locally use --jobs N")
+    else:
+        r = runner.Runner(*run_args, **run_kwargs)
     try:
         result = r.run()
     except RunError as exc:

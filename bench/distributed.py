@@ -1,0 +1,532 @@
+"""Run the benchmark's jobs on a Dask distributed cluster instead of forked local workers.
+
+``python -m bench run ... --cluster local:N`` starts a Dask ``LocalCluster`` of N
+single-threaded worker processes on this machine; ``--scheduler ADDRESS`` connects to a
+running cluster (docs/DISTRIBUTED.md: ``dask scheduler`` / ``dask worker`` by hand, or
+``dask-jobqueue`` on a batch system). Everything but the execution of the jobs is the
+local runner's (``bench.runner.Runner``, which this subclasses): the results folder, its
+meta.json, the replay sources, the ledger, resume, the progress bar.
+
+Semantics, the same as the local runner's:
+
+- one job = one Dask task (``run_task``), which calls ``bench.worker.run_job`` in the
+  worker process; the client writes each finished job's parts atomically, then its ledger
+  row, as the task's result arrives, so a client killed at any moment keeps every
+  finished job and ``--resume`` (with this or another cluster, or the local runner) runs
+  the rest exactly once;
+- the replay source of each scenario is computed once, by the client (or read back on
+  resume), and scattered to every worker with the scenario (``client.scatter(...,
+  broadcast=True)``); tasks receive it as a dependency, never recompute it;
+- the per-job time limit is enforced inside the worker by ``faulthandler``'s watchdog
+  thread (a C thread: it fires even when a library holds the GIL), which dumps the stack
+  to the worker's log and ends the process; the nanny restarts the worker;
+- a job whose worker dies (crash, ``os._exit``, the watchdog) is recorded once,
+  ``timed_out`` when it had run for the time limit and ``crashed`` otherwise, and never
+  retried: the scheduler's ``allowed-failures`` is set to 0 (the task errs with
+  ``KilledWorker`` at the first death). The client gives the cluster at most one job per
+  worker thread at a time, so no other job waits on a worker that dies;
+- timing jobs (the default) need the worker resource ``timing=1``: with one such worker
+  per host they run one at a time per host. ``--accuracy-only`` (or ``local:N`` with N >
+  1: N workers on one host) sends jobs to any worker and marks their ledger rows
+  ``timing = false``. A timing run refuses a cluster with two timing workers on one host
+  or a worker with more than one thread (the watchdog and crash isolation are per
+  process).
+
+jobs.parquet records each job's host and Dask worker address (``host``, ``worker``,
+``worker_pid``); meta.json's ``cluster`` the engine, scheduler, dashboard, Dask versions,
+worker counts and, per host, the CPU model and count.
+"""
+
+from __future__ import annotations
+
+import faulthandler
+import gc
+import logging
+import os
+import socket
+import sys
+import tempfile
+import time
+import traceback
+import uuid
+from dataclasses import dataclass
+from typing import Any
+
+import solvers
+
+from . import meta, storage, worker
+from .errors import RunError
+from .runner import Runner, RunResult
+from .suites import Job
+
+#: the worker resource a timing job holds while it runs (one per host: docs/DISTRIBUTED.md)
+TIMING_RESOURCE = "timing"
+#: the event topic on which each task says where and when it started
+START_TOPIC = "bench-job-start"
+#: a worker death this close to the time limit (s) is the watchdog's: ``timed_out``
+TIMEOUT_SLACK = 0.5
+
+
+@dataclass(frozen=True)
+class ClusterOptions:
+    """Which Dask cluster runs the jobs.
+
+    Attributes
+    ----------
+    local_workers : int or None
+        N of ``--cluster local:N``: start a LocalCluster of N single-threaded workers.
+    scheduler : str or None
+        ``--scheduler ADDRESS``: connect to a running cluster (exclusive with the above).
+    connect_timeout : float
+        s to wait for the scheduler (and, for a timing run, a timing worker) before the
+        run gives up with a one-line error.
+    accuracy_only : bool
+        Send jobs to any worker, side by side, and mark them ``timing = false``.
+    """
+
+    local_workers: int | None = None
+    scheduler: str | None = None
+    connect_timeout: float = 10.0
+    accuracy_only: bool = False
+
+    def __post_init__(self) -> None:
+        if (self.local_workers is None) == (self.scheduler is None):
+            raise ValueError("give exactly one of local_workers and scheduler")
+        if self.local_workers is not None and self.local_workers < 1:
+            raise ValueError(f"local_workers must be >= 1, got {self.local_workers}")
+
+    @property
+    def timing(self) -> bool:
+        """Whether jobs are timing jobs: not accuracy-only, and not N > 1 local workers."""
+        return not self.accuracy_only and (self.local_workers or 1) == 1
+
+
+def parse_cluster(text: str) -> int:
+    """The worker count N of a ``--cluster`` value ``local:N``.
+
+    Raises
+    ------
+    ValueError
+        With the one-line reason, for anything but ``local:`` and a positive integer.
+    """
+    kind, _, n = text.partition(":")
+    if kind != "local" or not n.isdigit() or int(n) < 1:
+        raise ValueError(
+            f"expected local:N with N a positive integer (a remote cluster: --scheduler "
+            f"ADDRESS), got {text!r}"
+        )
+    return int(n)
+
+
+# ---------------------------------------------------------------- on the workers
+
+
+@dataclass(frozen=True)
+class Shared:
+    """What every job of one scenario needs: scattered once to the workers."""
+
+    scenario: Any
+    sequence: worker.QPSequence
+
+
+_STDOUT_MOVED = False
+_WATCHDOG_FILE: Any = None
+
+
+def describe_worker() -> dict[str, Any]:
+    """This worker process's host, CPU, Python and git commit (meta.json's hosts)."""
+    import dask
+
+    return {
+        "hostname": socket.gethostname(),
+        "pid": os.getpid(),
+        **meta.host_info(),
+        "python": sys.version.split()[0],
+        "dask": dask.__version__,
+        "git_commit": meta.git_state()["git_commit"],
+    }
+
+
+def run_task(
+    job: Job,
+    api: Any,
+    shared: Shared,
+    settings: worker.JobSettings,
+    timeout: float,
+    solver_cls: type[solvers.Solver],
+) -> tuple[str, Any, dict[str, Any]]:
+    """One job in a Dask worker process: ``("ok", JobResult, where)`` or ``("error",
+    traceback text, where)``; ``where`` holds host, worker address, pid and the task's
+    wall time (s). Past ``timeout`` s the watchdog ends the process (see module docs).
+
+    ``solver_cls`` is registered here under the job's solver name when the worker does
+    not know that name (solvers registered at run time in the client, such as tests'
+    fakes; a worker's own registration wins).
+    """
+    global _STDOUT_MOVED
+    from distributed import get_worker
+
+    t0 = time.perf_counter()
+    w = get_worker()
+    where: dict[str, Any] = {
+        "job_id": job.job_id,
+        "host": socket.gethostname(),
+        "worker": w.address,
+        "pid": os.getpid(),
+        "watchdog_log": os.path.join(tempfile.gettempdir(), f"bench-watchdog-{os.getpid()}.log"),
+    }
+    w.log_event(START_TOPIC, where)
+    if not _STDOUT_MOVED:  # library chatter goes to stderr, as in the local runner
+        try:
+            sys.stdout.flush()
+            os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        _STDOUT_MOVED = True
+    if job.solver not in solvers.available():
+        solvers.register(solver_cls, name=job.solver)
+    # As the local runner's gc.freeze() before fork: what the worker holds (Dask, the
+    # sequences) moves to the permanent generation, so timed passes' collections are cheap.
+    gc.collect()
+    gc.freeze()
+    global _WATCHDOG_FILE
+    if _WATCHDOG_FILE is None:  # the stacks of a job killed at its time limit go here
+        _WATCHDOG_FILE = open(where["watchdog_log"], "a")
+    faulthandler.dump_traceback_later(timeout, exit=True, file=_WATCHDOG_FILE)
+    try:
+        payload: tuple[str, Any] = (
+            "ok",
+            worker.run_job(job, api, shared.scenario, shared.sequence, settings),
+        )
+    except BaseException:  # noqa: BLE001 - everything goes back to the client as text
+        payload = ("error", traceback.format_exc(limit=20))
+    finally:
+        faulthandler.cancel_dump_traceback_later()
+        gc.unfreeze()
+    where["wall"] = time.perf_counter() - t0
+    return payload[0], payload[1], where
+
+
+def _shared(data: Shared) -> Shared:
+    """The task whose result is a scenario's shared data (see ``DaskRunner.execute``)."""
+    return data
+
+
+def _configure_scheduler(dask_scheduler: Any) -> dict[str, Any]:
+    """On the scheduler: a task whose worker dies errs at once (no retry)."""
+    dask_scheduler.allowed_failures = 0
+    return {"allowed_failures": dask_scheduler.allowed_failures}
+
+
+# ---------------------------------------------------------------- on the client
+
+
+class DaskRunner(Runner):
+    """``bench.runner.Runner`` whose jobs run as tasks on a Dask cluster (module docs)."""
+
+    def __init__(self, *args: Any, cluster: ClusterOptions, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.cluster = cluster
+        self._client: Any = None
+        self._local: Any = None
+        self._cluster_meta: dict[str, Any] = {}
+        self._started: dict[str, tuple[float, dict[str, Any]]] = {}
+        self._futures: dict[Any, Job] = {}
+        self._noted: set[str] = set()
+
+    def timing(self) -> bool:
+        return self.cluster.timing
+
+    def cluster_meta(self) -> dict[str, Any]:
+        return self._cluster_meta
+
+    # -- the cluster
+    def connect(self) -> None:
+        """Start the LocalCluster or connect to the scheduler; check its workers; describe
+        it for meta.json. RunError (one line) when it cannot be reached in time."""
+        import dask
+        import distributed
+
+        c = self.cluster
+        config = {
+            "distributed.scheduler.allowed-failures": 0,
+            "distributed.scheduler.worker-saturation": 1.0,
+        }
+        try:
+            if c.local_workers is not None:
+                with dask.config.set(config):
+                    self._local = distributed.LocalCluster(
+                        n_workers=c.local_workers,
+                        threads_per_worker=1,
+                        processes=True,
+                        resources={TIMING_RESOURCE: 1} if c.timing else None,
+                        dashboard_address=":0",
+                        # worker deaths are the run's to report (as crashed / timed_out)
+                        silence_logs=int(os.environ.get("BENCH_DASK_LOG", logging.CRITICAL)),
+                    )
+                self._client = distributed.Client(self._local, timeout=c.connect_timeout)
+                address = self._local.scheduler_address
+            else:
+                assert c.scheduler is not None
+                address = c.scheduler
+                self._client = distributed.Client(
+                    address, timeout=c.connect_timeout, set_as_default=False
+                )
+        except (OSError, TimeoutError) as exc:
+            self.close()
+            why = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise RunError(
+                f"--scheduler {c.scheduler}: no Dask scheduler answered within "
+                f"{c.connect_timeout:g} s ({why})"
+                if c.scheduler
+                else f"--cluster local:{c.local_workers}: could not start ({why})"
+            ) from None
+        scheduler_conf = self._client.run_on_scheduler(_configure_scheduler)
+        workers = self._eligible_workers(wait=c.connect_timeout)
+        self._check_workers(workers)
+        self._client.subscribe_topic(START_TOPIC, self._on_start)
+        self._cluster_meta = {
+            "engine": "dask",
+            "kind": f"local:{c.local_workers}" if c.local_workers else "scheduler",
+            "scheduler": address,
+            "dashboard": self.dashboard(),
+            "dask_version": dask.__version__,
+            "distributed_version": distributed.__version__,
+            "allowed_failures": scheduler_conf["allowed_failures"],
+            "timing": c.timing,
+            "workers": len(self._client.scheduler_info(n_workers=-1)["workers"]),
+            "hosts": {},
+        }
+        self._describe_hosts()
+
+    def dashboard(self) -> str | None:
+        """The Dask dashboard's address, or None when the cluster serves none (no bokeh)."""
+        try:
+            link = self._client.dashboard_link
+        except (KeyError, AttributeError, OSError):
+            return None
+        return link or None
+
+    def _workers(self) -> dict[str, dict[str, Any]]:
+        return dict(self._client.scheduler_info(n_workers=-1)["workers"])
+
+    def _usable(self, w: dict[str, Any]) -> bool:
+        return not self.cluster.timing or w.get("resources", {}).get(TIMING_RESOURCE, 0) >= 1
+
+    def _eligible_workers(self, wait: float = 0.0) -> dict[str, dict[str, Any]]:
+        """The workers this run's jobs can use (a timing run: those holding ``timing``),
+        waiting up to ``wait`` s for at least one. RunError if none came."""
+        deadline = time.monotonic() + wait
+        while True:
+            workers = {a: w for a, w in self._workers().items() if self._usable(w)}
+            if workers or time.monotonic() >= deadline:
+                break
+            time.sleep(0.2)
+        if not workers:
+            what = (
+                f"holds the resource {TIMING_RESOURCE}=1 (start one worker per host with "
+                f"--resources {TIMING_RESOURCE}=1, or pass --accuracy-only)"
+                if self.cluster.timing
+                else "joined"
+            )
+            where = self.cluster.scheduler or f"local:{self.cluster.local_workers}"
+            raise RunError(f"the Dask cluster {where}: no worker {what}")
+        return workers
+
+    def _check_workers(self, workers: dict[str, dict[str, Any]]) -> None:
+        """Refuse what would make the results dishonest (module docs)."""
+        threads = {a: w.get("nthreads", 1) for a, w in self._workers().items()}
+        multi = sorted(a for a, n in threads.items() if n != 1)
+        if multi:
+            raise RunError(
+                f"Dask worker {multi[0]} has {threads[multi[0]]} threads; start workers with "
+                "--nthreads 1 (the time limit and crash isolation are per process)"
+            )
+        if self.cluster.timing:
+            per_host: dict[str, int] = {}
+            for w in workers.values():
+                per_host[w.get("host", "")] = per_host.get(w.get("host", ""), 0) + 1
+            crowded = sorted(h for h, n in per_host.items() if n > 1)
+            if crowded:
+                raise RunError(
+                    f"host {crowded[0]} has {per_host[crowded[0]]} workers holding "
+                    f"{TIMING_RESOURCE}=1: timing jobs must run one at a time per host; give "
+                    "the resource to one worker per host, or pass --accuracy-only"
+                )
+
+    def _describe_hosts(self) -> None:
+        """Fill meta's ``cluster.hosts`` from the workers now in the cluster."""
+        try:
+            described = self._client.run(describe_worker, on_error="return")
+        except (OSError, TimeoutError):
+            return
+        workers = self._workers()
+        hosts = self._cluster_meta.setdefault("hosts", {})
+        for address, d in described.items():
+            if not isinstance(d, dict):
+                continue
+            h = hosts.setdefault(d["hostname"], {k: v for k, v in d.items() if k != "pid"})
+            resources = workers.get(address, {}).get("resources", {})
+            h.setdefault("workers_seen", {})[address] = {
+                "pid": d["pid"],
+                TIMING_RESOURCE: resources.get(TIMING_RESOURCE, 0),
+            }
+        client_commit = meta.git_state()["git_commit"]
+        for name, h in hosts.items():
+            if h.get("git_commit") != client_commit and name not in self._noted:
+                self._noted.add(name)
+                self.log(
+                    f"note: host {name} runs commit {h.get('git_commit')}, this client "
+                    f"{client_commit}: its workers run their own checkout's code"
+                )
+
+    def _on_start(self, event: Any) -> None:
+        """Event handler (client's loop thread): a task said where it started."""
+        msg = event[1] if isinstance(event, tuple) else event
+        if isinstance(msg, dict) and "job_id" in msg:
+            self._started[msg["job_id"]] = (time.monotonic(), msg)
+
+    def close(self) -> None:
+        if self._client is not None:
+            try:
+                self._client.close(timeout=10)
+            except (OSError, TimeoutError, RuntimeError):
+                pass
+            self._client = None
+        if self._local is not None:
+            try:
+                self._local.close(timeout=10)
+            except (OSError, TimeoutError, RuntimeError):
+                pass
+            self._local = None
+
+    # -- the run
+    def run(self) -> RunResult:
+        """As ``Runner.run``, on the cluster; it is started (or reached) first, closed last.
+
+        Raises
+        ------
+        RunError
+            As ``Runner.run``, and when the cluster cannot be reached or used.
+        """
+        self.connect()
+        try:
+            dash = self._cluster_meta.get("dashboard")
+            if dash:
+                self.log(f"Dask dashboard: {dash}")
+            return super().run()
+        finally:
+            self.close()
+
+    def _write_meta_end(self, m: dict[str, Any], ledger: storage.Ledger, interrupted: bool) -> None:
+        if self._client is not None:  # workers that joined during the run
+            self._describe_hosts()
+        super()._write_meta_end(m, ledger, interrupted)
+
+    def execute(self, pending: list[Job], ledger: storage.Ledger, result: RunResult) -> None:
+        """Submit ``pending`` as tasks in the planned order, each to a usable worker that has
+        none (one job per worker at a time); record each as its result (or its worker's
+        death) arrives."""
+        from distributed import as_completed
+
+        client = self._client
+        shared: dict[str, Any] = {}
+        settings = self._settings()
+        resources = {TIMING_RESOURCE: 1} if self.cluster.timing else None
+
+        def submit(job: Job, addr: str) -> Any:
+            fut = shared.get(job.scenario)
+            if fut is None:
+                # The data travel inside a task's spec, held by the scheduler: computed by
+                # one worker, copied to the others that need it, recomputed if every copy
+                # dies with its worker (scattered data would be lost for good).
+                data = Shared(self.scenarios[job.scenario], self.sequences[job.scenario])
+                fut = shared[job.scenario] = client.submit(
+                    _shared, data, key=f"shared-{uuid.uuid4().hex}", pure=False
+                )
+            task = client.submit(
+                run_task,
+                job,
+                self.api,
+                fut,
+                settings,
+                self.opts.timeout,
+                solvers.solver_class(job.solver),
+                key=f"{job.solver}-{uuid.uuid4().hex}",
+                resources=resources,
+                # One job per worker, chosen here: the scheduler would otherwise queue
+                # jobs where their shared data are, and a worker's death would take the
+                # queued jobs with it. Another worker only if this one has gone.
+                workers=[addr] if addr else None,
+                allow_other_workers=bool(addr),
+                pure=False,
+            )
+            self._futures[task] = job
+            return task
+
+        queue = list(pending)
+        ready = as_completed()
+        busy: dict[Any, str] = {}  # task -> the worker it was given to
+        while queue or self._futures:
+            taken = set(busy.values())
+            free = [a for a, w in self._workers().items() if self._usable(w) and a not in taken]
+            if not free and not self._futures:
+                free = [""]  # no usable worker now: one task waits for the next to join
+            while queue and free:
+                addr = free.pop(0)
+                task = submit(queue.pop(0), addr)
+                busy[task] = addr
+                ready.add(task)
+            fut = next(ready)
+            busy.pop(fut, None)
+            job = self._futures.pop(fut)
+            self._record_future(fut, job, ledger, result)
+            fut.release()
+
+    def _record_future(self, fut: Any, job: Job, ledger: storage.Ledger, result: RunResult) -> None:
+        from distributed import KilledWorker
+
+        started = self._started.pop(job.job_id, None)
+        where = started[1] if started else {}
+        elapsed = time.monotonic() - started[0] if started else float("nan")
+        host, addr, pid = where.get("host", ""), where.get("worker", ""), where.get("pid", -1)
+        if fut.status == "finished":
+            status, payload, where = fut.result()
+            wall = float(where["wall"])
+            host, addr, pid = where["host"], where["worker"], where["pid"]
+            if status == "ok":
+                self.record(job, "done", "", wall, payload, ledger, result, pid, host, addr)
+            else:
+                self.record(job, "error", str(payload), wall, None, ledger, result, pid, host, addr)
+            return
+        exc = fut.exception() if fut.status == "error" else None
+        if isinstance(exc, KilledWorker):
+            if started and elapsed >= self.opts.timeout - TIMEOUT_SLACK:
+                outcome = "timed_out"
+                message = (
+                    f"no result within the time limit of {self.opts.timeout:g} s (the Dask "
+                    f"worker {addr} on {host} was stopped by its watchdog; the stacks: "
+                    f"{where.get('watchdog_log')})"
+                )
+            else:
+                outcome = "crashed"
+                message = (
+                    f"the Dask worker {addr or '(unknown)'} (pid {pid} on {host or '?'}) died "
+                    "before returning a result (not retried; its log says how)"
+                )
+        else:
+            outcome = "error"
+            message = (
+                f"the Dask cluster did not run the job ({fut.status}): "
+                f"{type(exc).__name__ if exc is not None else ''}: {exc}"
+            )
+        self.record(job, outcome, message, elapsed, None, ledger, result, pid, host, addr)
+
+    def abort(self) -> None:
+        """Ctrl-C / SIGTERM: cancel the tasks in flight (their results are lost)."""
+        if self._client is not None and self._futures:
+            try:
+                self._client.cancel(list(self._futures), force=True)
+            except (OSError, TimeoutError, RuntimeError):
+                pass
+        self._futures.clear()
