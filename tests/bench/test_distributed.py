@@ -1,0 +1,213 @@
+"""bench.distributed: the benchmark on a Dask LocalCluster behaves as the local runner.
+
+Kept few (a LocalCluster start costs seconds): the option errors (no cluster), one run with
+misbehaving fake solvers (a worker killed mid-job, a job past its time limit), and one
+real quick suite on ``--cluster local:2`` whose client is SIGKILLed mid-run and resumed,
+checked for exactly-once jobs and for accuracy rows identical to the local runner's.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from bench import cli, storage
+from bench.distributed import ClusterOptions, DaskRunner, parse_cluster
+from bench.runner import RunOptions
+from bench.suites import Job
+
+from .fakes import FakeAPI, FakeExact, FakeExit, FakeHang, registered
+
+REPO = Path(__file__).resolve().parents[2]
+KEYS = ["scenario", "solver", "profile", "mode", "step", "repeat"]
+#: what a job computes (its answers and their checks), as opposed to how long it took
+ACCURACY = ["status", "u", "err_u", "obj_gap", "eq_residual", "bound_violation", "passed"]
+
+
+# ---------------------------------------------------------------- options, no cluster
+
+
+@pytest.mark.parametrize("text", ["local:0", "local:", "remote:2", "2", "local:two"])
+def test_cluster_option_rejects_anything_but_local_n(text):
+    with pytest.raises(ValueError, match="local:N"):
+        parse_cluster(text)
+
+
+def test_cluster_option_gives_the_worker_count():
+    assert parse_cluster("local:3") == 3
+
+
+def test_unreachable_scheduler_is_one_line_error_within_the_timeout(tmp_path, capsys):
+    out = tmp_path / "never"
+    t0 = time.monotonic()
+    rc = cli.main(
+        ["run", "--suite", "quick", "--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "1"]
+        + ["--out", str(out)]
+    )
+    took = time.monotonic() - t0
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err.startswith("error: --scheduler tcp://127.0.0.1:9") and "\n" not in err
+    assert took < 20, f"gave up after {took:.1f} s with a 1 s connect timeout"
+    assert not out.exists()  # nothing written for a run that never started
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        ["--cluster", "local:2", "--jobs", "2"],
+        ["--accuracy-only"],
+        ["--cluster", "local:2"] + ["--scheduler", "tcp://127.0.0.1:9"],
+    ],
+)
+def test_conflicting_options_are_usage_errors(tmp_path, capsys, extra):
+    rc = cli.main(["run", "--suite", "quick", "--out", str(tmp_path / "x"), *extra])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err.startswith("error:") and "\n" not in err
+
+
+# ---------------------------------------------------------------- faults, in process
+
+
+def test_worker_killed_mid_job_is_crashed_once_and_the_run_completes(tmp_path):
+    api = FakeAPI(steps=8)
+    jobs = sorted(
+        Job("fake_a", "replay", "mid", s) for s in ("fake-exact", "fake-exit", "fake-hang")
+    )
+    opts = RunOptions(repeats=2, warmup_steps=2, pass_budget=0.0, timeout=2.0, quiet=True)
+    with registered(FakeExact, FakeExit, FakeHang):
+        r = DaskRunner(
+            tmp_path,
+            "custom",
+            jobs,
+            {"fake_a": api.load("fake_a")},
+            opts,
+            api,
+            argv=["test"],
+            log=lambda m: None,
+            cluster=ClusterOptions(local_workers=2),
+        )
+        result = r.run()
+    ledger = storage.read_table(tmp_path, "jobs").set_index("job_id")
+    assert sorted(ledger.index) == sorted(j.job_id for j in jobs)  # each job once, none retried
+    outcome = ledger["outcome"].to_dict()
+    assert outcome == {
+        "fake_a/fake-exact/mid/replay": "done",
+        "fake_a/fake-exit/mid/replay": "crashed",  # os._exit in the worker process
+        "fake_a/fake-hang/mid/replay": "timed_out",  # the watchdog, at the 2 s limit
+    }, ledger[["outcome", "message"]]
+    assert not result.interrupted and result.outcomes == {"done": 1, "crashed": 1, "timed_out": 1}
+    assert "died" in ledger.loc["fake_a/fake-exit/mid/replay", "message"]
+    assert ledger.loc["fake_a/fake-hang/mid/replay", "wall_time"] >= 2.0 - 0.5
+    # local:2 is two workers on one host: accuracy only, host and worker of every job kept
+    assert not ledger["timing"].any()
+    assert (ledger["host"] != "").all() and ledger["worker"].str.startswith("tcp://").all()
+    steps = storage.read_table(tmp_path, "steps")
+    assert set(steps["solver"]) == {"fake-exact"}  # failed jobs leave no parts
+    assert steps["passed"].all()
+    cluster = json.loads((tmp_path / "meta.json").read_text())["cluster"]
+    assert cluster["engine"] == "dask" and cluster["kind"] == "local:2"
+    assert cluster["allowed_failures"] == 0 and cluster["timing"] is False
+    (host,) = cluster["hosts"].values()
+    assert host["cpu_count"] >= 1 and host["cpu_model"]
+
+
+# ---------------------------------------------------------------- the quick suite
+
+
+def _ledger(out: Path) -> pd.DataFrame | None:
+    try:
+        return pq.read_table(out / "jobs.parquet").to_pandas()
+    except (OSError, ValueError):
+        return None
+
+
+def _children(pid: int) -> list[int]:
+    """Processes whose parent is ``pid`` (Linux /proc)."""
+    kids = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                    kids.append(int(d.name))
+            except (OSError, ValueError, IndexError):
+                pass
+    return kids
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state != "Z"
+
+
+@pytest.fixture(scope="module")
+def quick_runs(tmp_path_factory):
+    """The quick suite by the local runner, and on local:2 killed mid-run then resumed."""
+    base = tmp_path_factory.mktemp("quick")
+    local, dask_out = base / "local", base / "dask"
+    args = ["run", "--suite", "quick", "--quiet"]
+    assert cli.main([*args, "--out", str(local)]) == 0
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "bench", *args, "--cluster", "local:2", "--out", str(dask_out)],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        ledger = _ledger(dask_out)
+        if ledger is not None and len(ledger) >= 1:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, f"run ended before it could be killed: {proc.communicate()}"
+    workers = _children(proc.pid)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.communicate(timeout=30)
+    before = _ledger(dask_out)
+    rc = cli.main([*args, "--cluster", "local:2", "--resume", "--out", str(dask_out)])
+    return local, dask_out, before, workers, rc
+
+
+def test_killed_client_resumed_runs_every_job_exactly_once(quick_runs):
+    _, out, before, workers, rc = quick_runs
+    assert rc == 0
+    planned = json.loads((out / "meta.json").read_text())["plan"]["jobs"]
+    assert 1 <= len(before) < len(planned), "the kill must land mid-suite"
+    after = _ledger(out)
+    assert sorted(after["job_id"]) == sorted(planned) and after["job_id"].is_unique
+    assert (after["outcome"] == "done").all(), after[["job_id", "outcome", "message"]]
+    kept = after.set_index("job_id").loc[before["job_id"]]
+    assert list(kept["finished"]) == list(before["finished"])  # finished jobs not redone
+    steps = storage.read_table(out, "steps")
+    assert not steps.duplicated(KEYS).any()
+    # the killed client's LocalCluster workers did not outlive it
+    deadline = time.monotonic() + 30
+    while any(_alive(p) for p in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert workers and not any(_alive(p) for p in workers)
+
+
+def test_local_cluster_gives_the_local_runners_accuracy_rows(quick_runs):
+    local, out, *_ = quick_runs
+    a = storage.read_table(local, "steps").sort_values(KEYS).reset_index(drop=True)
+    b = storage.read_table(out, "steps").sort_values(KEYS).reset_index(drop=True)
+    assert len(a) > 0 and a[KEYS].equals(b[KEYS])
+    for col in ACCURACY:
+        if col == "u":
+            assert all(np.array_equal(x, y) for x, y in zip(a[col], b[col])), col
+        else:
+            assert a[col].equals(b[col]), col
+    ledger = storage.read_table(out, "jobs")
+    assert not ledger["timing"].any()  # two workers on one host: accuracy only
