@@ -20,6 +20,7 @@ PROG = "python -m bench"
 DELEGATED_MAIN = {
     "overhead": "bench.experiments.overhead",
     "work-precision": "bench.experiments.work_precision",
+    "dask-scaling": "bench.experiments.dask_scaling",
 }
 
 

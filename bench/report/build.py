@@ -23,7 +23,7 @@ from .. import metrics
 from ..errors import ReportError
 from ..results import NETWORKS, Results, pooled, read_results
 from . import claims as claims_mod
-from . import figures, tables
+from . import figures, hosts, tables
 from .animation import write_gif
 from .document import Block, Bullets, Figure, Heading, Para, Table, to_html, to_markdown
 from .formats import sci, us
@@ -100,6 +100,7 @@ class _Writer:
                 "solver's own "
                 "answers did to the arm."
             ),
+            *hosts.mixed_cpu_blocks(res),
         )
         for i, p in enumerate(res.profiles):
             self.add(

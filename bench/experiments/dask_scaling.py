@@ -1,0 +1,99 @@
+"""``python -m bench dask-scaling``: what the Dask path costs and gains on this machine.
+
+Two measurements, each a real ``python -m bench run`` in a subprocess (fresh results
+folders under ``--out``), timed by wall clock around the whole command and by the run's
+own summary line (``N jobs: ... in T s``: from the results folder's creation to its last
+ledger row, without the cluster's start and stop):
+
+- scaling: ``--suite SUITE --accuracy-only`` on ``--cluster local:1`` and on
+  ``local:N`` (default 2); the ratio of their wall times (the issue's target: <= 0.6 on 2
+  workers). Default suite ``random`` when it exists, else ``paper`` (a stand-in: many
+  accuracy-only jobs of the same character);
+- overhead: the ``quick`` suite (timing jobs) by the local runner and on ``--cluster
+  local:1``; the difference of their run times per job, and the cluster's start + stop
+  (whole-command time minus run time, less the local runner's own).
+
+Prints one Markdown table; ``--out DIR`` keeps the results folders (default: a temporary
+folder, removed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Sequence
+
+from ..suites import SUITES
+
+_SUMMARY = re.compile(r"(\d+) jobs(?: \(\d+ already done\))?: (.*) in ([0-9.]+) s -> ")
+
+
+def timed_run(args: list[str], out: Path) -> tuple[float, float, int, str]:
+    """Run ``python -m bench run ARGS --out OUT --quiet``; (command s, run s, jobs, outcomes).
+
+    Raises
+    ------
+    RuntimeError
+        When the command fails or prints no summary line.
+    """
+    cmd = [sys.executable, "-m", "bench", "run", *args, "--out", str(out), "--quiet"]
+    t0 = time.monotonic()
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    took = time.monotonic() - t0
+    m = _SUMMARY.search(proc.stderr)
+    if proc.returncode != 0 or m is None:
+        tail = proc.stderr.strip().splitlines()[-1:] or [""]
+        raise RuntimeError(f"`{' '.join(cmd)}` failed (exit {proc.returncode}): {tail[0]}")
+    return took, float(m.group(3)), int(m.group(1)), m.group(2)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    default_suite = "random" if "random" in SUITES else "paper"
+    p = argparse.ArgumentParser(prog="python -m bench dask-scaling", description=__doc__)
+    p.add_argument("--suite", default=default_suite, help=f"default {default_suite}")
+    p.add_argument("--workers", type=int, default=2, help="N of local:N (default 2)")
+    p.add_argument("--repeats", type=int, default=1, help="passes per replay job (default 1)")
+    p.add_argument("--out", type=Path, default=None, help="keep the results folders here")
+    args = p.parse_args(list(argv) if argv is not None else None)
+    with tempfile.TemporaryDirectory() as tmp:
+        base = args.out or Path(tmp)
+        rows = []
+        extra = ["--suite", args.suite, "--repeats", str(args.repeats), "--accuracy-only"]
+        for n in (1, args.workers):
+            rows.append(
+                (
+                    f"{args.suite}, local:{n}",
+                    *timed_run([*extra, "--cluster", f"local:{n}"], base / f"scaling-{n}"),
+                )
+            )
+        rows.append(("quick, local runner", *timed_run(["--suite", "quick"], base / "quick-local")))
+        rows.append(
+            (
+                "quick, local:1",
+                *timed_run(["--suite", "quick", "--cluster", "local:1"], base / "quick-dask"),
+            )
+        )
+    print("| run | command s | run s | jobs | outcomes |\n|:--|--:|--:|--:|:--|")
+    for name, took, run, jobs, outcomes in rows:
+        print(f"| {name} | {took:.1f} | {run:.1f} | {jobs} | {outcomes} |")
+    one, many, local, dask = rows
+    print(
+        f"\nscaling {args.suite}, local:{args.workers} / local:1: command "
+        f"{many[1] / one[1]:.2f}, run {many[2] / one[2]:.2f} (target <= 0.6)"
+    )
+    per_job = (dask[2] - local[2]) / dask[3]
+    start_stop = (dask[1] - dask[2]) - (local[1] - local[2])
+    print(
+        f"overhead of the Dask path on quick: {per_job * 1e3:+.0f} ms per job (run time), "
+        f"cluster start + stop {start_stop:.1f} s"
+    )
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
