@@ -67,6 +67,16 @@ START_TOPIC = "bench-job-start"
 TIMEOUT_SLACK = 0.5
 
 
+DASK_TIMING_NOTES = [
+    "Dask: each job is one task in a single-threaded Dask worker process (reused for the "
+    "following jobs, restarted by its nanny after a crash or time-out); timing jobs hold the "
+    "worker resource timing=1 (one such worker per host: one timing job at a time per host); "
+    "jobs of an accuracy-only run go to any worker, side by side, and are marked timing=false",
+    "Dask: the worker's event loop (heartbeats, data transfers) shares the process with the "
+    "timed passes; gc.collect() and gc.freeze() before each job, as after the local fork",
+]
+
+
 @dataclass(frozen=True)
 class ClusterOptions:
     """Which Dask cluster runs the jobs.
@@ -239,6 +249,10 @@ class DaskRunner(Runner):
 
     def cluster_meta(self) -> dict[str, Any]:
         return self._cluster_meta
+
+    def timing_notes(self) -> list[str]:
+        fork = "timing jobs run one at a time in a forked worker process"
+        return [n for n in super().timing_notes() if not n.startswith(fork)] + DASK_TIMING_NOTES
 
     # -- the cluster
     def connect(self) -> None:

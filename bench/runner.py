@@ -359,7 +359,7 @@ class Runner:
             m["finished"] = None
         else:
             names = sorted({j.solver for j in self.jobs} | {storage.REFERENCE})
-            m = meta.collect(self.argv, plan, names, self.scenarios, TIMING_NOTES)
+            m = meta.collect(self.argv, plan, names, self.scenarios, self.timing_notes())
             m["cluster"] = self.cluster_meta()
         storage.write_json_atomic(m, self.out / "meta.json")
         return m
@@ -483,6 +483,10 @@ class Runner:
     def timing(self) -> bool:
         """Whether this run's jobs are timing jobs (one at a time) or accuracy-only."""
         return self.opts.parallel == 1
+
+    def timing_notes(self) -> list[str]:
+        """meta.json's ``timing_notes``: how this engine took the times."""
+        return list(TIMING_NOTES)
 
     def cluster_meta(self) -> dict[str, Any]:
         """meta.json's ``cluster``: the engine, its workers and the hosts they ran on."""
