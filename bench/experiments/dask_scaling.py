@@ -5,7 +5,8 @@ folders under ``--out``), timed by wall clock around the whole command and by th
 own summary line (``N jobs: ... in T s``: from the results folder's creation to its last
 ledger row, without the cluster's start and stop):
 
-- scaling: ``--suite SUITE --accuracy-only`` on ``--cluster local:1`` and on
+- scaling: ``--suite SUITE --accuracy-only`` (and any ``bench run`` options given after
+  ``--``) on ``--cluster local:1`` and on
   ``local:N`` (default 2); the ratio of their wall times (the issue's target: <= 0.6 on 2
   workers). Default suite ``random`` when it exists, else ``paper`` (a stand-in: many
   accuracy-only jobs of the same character);
@@ -59,11 +60,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=2, help="N of local:N (default 2)")
     p.add_argument("--repeats", type=int, default=1, help="passes per replay job (default 1)")
     p.add_argument("--out", type=Path, default=None, help="keep the results folders here")
+    p.add_argument(
+        "run_args",
+        nargs=argparse.REMAINDER,
+        help="after --: more `bench run` options for the scaling runs (e.g. -- --mode replay)",
+    )
     args = p.parse_args(list(argv) if argv is not None else None)
     with tempfile.TemporaryDirectory() as tmp:
         base = args.out or Path(tmp)
         rows = []
-        extra = ["--suite", args.suite, "--repeats", str(args.repeats), "--accuracy-only"]
+        more = [a for a in args.run_args if a != "--"]
+        extra = ["--suite", args.suite, "--repeats", str(args.repeats), "--accuracy-only", *more]
         for n in (1, args.workers):
             rows.append(
                 (
