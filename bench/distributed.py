@@ -231,6 +231,44 @@ def _configure_scheduler(dask_scheduler: Any) -> dict[str, Any]:
 # ---------------------------------------------------------------- on the client
 
 
+def check_workers(workers: dict[str, dict[str, Any]], timing: bool) -> None:
+    """Refuse a cluster that would make the results dishonest (module docs).
+
+    Parameters
+    ----------
+    workers : dict
+        Address -> the scheduler's description of each worker (``nthreads``, ``host``,
+        ``resources``), as ``Client.scheduler_info()["workers"]``.
+    timing : bool
+        Whether the run's jobs are timing jobs.
+
+    Raises
+    ------
+    RunError
+        A worker with more than one thread; for a timing run, a host with more than one
+        worker holding the timing resource.
+    """
+    threads = {a: w.get("nthreads", 1) for a, w in workers.items()}
+    multi = sorted(a for a, n in threads.items() if n != 1)
+    if multi:
+        raise RunError(
+            f"Dask worker {multi[0]} has {threads[multi[0]]} threads; start workers with "
+            "--nthreads 1 (the time limit and crash isolation are per process)"
+        )
+    if timing:
+        per_host: dict[str, int] = {}
+        for w in workers.values():
+            if w.get("resources", {}).get(TIMING_RESOURCE, 0) >= 1:
+                per_host[w.get("host", "")] = per_host.get(w.get("host", ""), 0) + 1
+        crowded = sorted(h for h, n in per_host.items() if n > 1)
+        if crowded:
+            raise RunError(
+                f"host {crowded[0]} has {per_host[crowded[0]]} workers holding "
+                f"{TIMING_RESOURCE}=1: timing jobs must run one at a time per host; give "
+                "the resource to one worker per host, or pass --accuracy-only"
+            )
+
+
 class DaskRunner(Runner):
     """``bench.runner.Runner`` whose jobs run as tasks on a Dask cluster (module docs)."""
 
@@ -262,10 +300,7 @@ class DaskRunner(Runner):
         import distributed
 
         c = self.cluster
-        config = {
-            "distributed.scheduler.allowed-failures": 0,
-            "distributed.scheduler.worker-saturation": 1.0,
-        }
+        config = {"distributed.scheduler.allowed-failures": 0}
         try:
             if c.local_workers is not None:
                 with dask.config.set(config):
@@ -276,17 +311,15 @@ class DaskRunner(Runner):
                         resources={TIMING_RESOURCE: 1} if c.timing else None,
                         dashboard_address=":0",
                         # worker deaths are the run's to report (as crashed / timed_out)
-                        silence_logs=int(os.environ.get("BENCH_DASK_LOG", logging.CRITICAL)),
+                        silence_logs=logging.CRITICAL,
                     )
                 self._client = distributed.Client(self._local, timeout=c.connect_timeout)
                 address = self._local.scheduler_address
             else:
                 assert c.scheduler is not None
                 address = c.scheduler
-                self._client = distributed.Client(
-                    address, timeout=c.connect_timeout, set_as_default=False
-                )
-        except (OSError, TimeoutError) as exc:
+                self._client = distributed.Client(address, timeout=c.connect_timeout)
+        except (OSError, TimeoutError, RuntimeError) as exc:
             self.close()
             why = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise RunError(
@@ -348,25 +381,7 @@ class DaskRunner(Runner):
         return workers
 
     def _check_workers(self, workers: dict[str, dict[str, Any]]) -> None:
-        """Refuse what would make the results dishonest (module docs)."""
-        threads = {a: w.get("nthreads", 1) for a, w in self._workers().items()}
-        multi = sorted(a for a, n in threads.items() if n != 1)
-        if multi:
-            raise RunError(
-                f"Dask worker {multi[0]} has {threads[multi[0]]} threads; start workers with "
-                "--nthreads 1 (the time limit and crash isolation are per process)"
-            )
-        if self.cluster.timing:
-            per_host: dict[str, int] = {}
-            for w in workers.values():
-                per_host[w.get("host", "")] = per_host.get(w.get("host", ""), 0) + 1
-            crowded = sorted(h for h, n in per_host.items() if n > 1)
-            if crowded:
-                raise RunError(
-                    f"host {crowded[0]} has {per_host[crowded[0]]} workers holding "
-                    f"{TIMING_RESOURCE}=1: timing jobs must run one at a time per host; give "
-                    "the resource to one worker per host, or pass --accuracy-only"
-                )
+        check_workers(self._workers(), self.cluster.timing)
 
     def _describe_hosts(self) -> None:
         """Fill meta's ``cluster.hosts`` from the workers now in the cluster."""
@@ -423,8 +438,8 @@ class DaskRunner(Runner):
         RunError
             As ``Runner.run``, and when the cluster cannot be reached or used.
         """
-        self.connect()
         try:
+            self.connect()
             dash = self._cluster_meta.get("dashboard")
             if dash:
                 self.log(f"Dask dashboard: {dash}")

@@ -22,7 +22,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from bench import cli, storage
-from bench.distributed import ClusterOptions, DaskRunner, parse_cluster
+from bench.distributed import ClusterOptions, DaskRunner, check_workers, parse_cluster
+from bench.errors import RunError
 from bench.runner import RunOptions
 from bench.suites import Job
 
@@ -211,3 +212,103 @@ def test_local_cluster_gives_the_local_runners_accuracy_rows(quick_runs):
             assert a[col].equals(b[col]), col
     ledger = storage.read_table(out, "jobs")
     assert not ledger["timing"].any()  # two workers on one host: accuracy only
+
+
+# ---------------------------------------------------------------- recipe 1: dask scheduler/worker
+
+
+def _dask_cli(*args: str, log: Path) -> subprocess.Popen:
+    dask = Path(sys.executable).parent / "dask"
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")])),
+    }
+    return subprocess.Popen(
+        [str(dask), *args], cwd=REPO, env=env, stdout=log.open("w"), stderr=subprocess.STDOUT
+    )
+
+
+def test_recipe_one_scheduler_a_timing_worker_and_an_accuracy_worker(tmp_path):
+    """docs/DISTRIBUTED.md recipe 1 as written: ``dask scheduler``, ``dask worker ADDRESS
+    --nthreads 1 --resources timing=1`` and a worker without the resource: a timing run
+    uses the timing worker only."""
+    sched_file = tmp_path / "scheduler.json"
+    procs = [
+        _dask_cli(
+            "scheduler",
+            "--port",
+            "0",
+            "--no-dashboard",
+            "--scheduler-file",
+            str(sched_file),
+            log=tmp_path / "scheduler.log",
+        )
+    ]
+    try:
+        deadline = time.monotonic() + 60
+        while not sched_file.is_file() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads(sched_file.read_text())["address"]
+        for name, extra in (("timing", ["--resources", "timing=1"]), ("accuracy", [])):
+            procs.append(
+                _dask_cli(
+                    "worker",
+                    address,
+                    "--nthreads",
+                    "1",
+                    "--no-dashboard",
+                    "--name",
+                    name,
+                    *extra,
+                    log=tmp_path / f"{name}.log",
+                )
+            )
+        api = FakeAPI(steps=6)
+        jobs = [Job("fake_a", "replay", "mid", s) for s in ("fake-exact", "reference")]
+        opts = RunOptions(repeats=1, warmup_steps=1, pass_budget=0.0, timeout=30.0, quiet=True)
+        with registered(FakeExact):
+            result = DaskRunner(
+                tmp_path / "run",
+                "custom",
+                jobs,
+                {"fake_a": api.load("fake_a")},
+                opts,
+                api,
+                argv=["test"],
+                log=lambda m: None,
+                cluster=ClusterOptions(scheduler=address, connect_timeout=60.0),
+            ).run()
+        assert result.outcomes == {"done": 2}, result.failed
+        ledger = storage.read_table(tmp_path / "run", "jobs")
+        cluster = json.loads((tmp_path / "run" / "meta.json").read_text())["cluster"]
+        assert cluster["kind"] == "scheduler" and cluster["scheduler"] == address
+        seen = {a: w for h in cluster["hosts"].values() for a, w in h["workers_seen"].items()}
+        timing_workers = {a for a, w in seen.items() if w["timing"] >= 1}
+        assert ledger["timing"].all() and set(ledger["worker"]) <= timing_workers
+        assert len(timing_workers) == 1 and set(cluster["hosts"]) == set(ledger["host"])
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def _worker(host: str, nthreads: int = 1, timing: int = 0) -> dict:
+    return {"host": host, "nthreads": nthreads, "resources": {"timing": timing} if timing else {}}
+
+
+def test_a_timing_run_refuses_two_timing_workers_on_one_host():
+    workers = {"a1": _worker("10.0.0.1", timing=1), "a2": _worker("10.0.0.1", timing=1)}
+    with pytest.raises(RunError, match="timing jobs must run one at a time per host"):
+        check_workers(workers, timing=True)
+    check_workers(workers, timing=False)  # accuracy-only: side by side is the point
+    check_workers({**workers, "a2": _worker("10.0.0.2", timing=1)}, timing=True)  # two hosts
+    check_workers({**workers, "a2": _worker("10.0.0.1")}, timing=True)  # one holds it
+
+
+def test_a_worker_with_several_threads_is_refused():
+    with pytest.raises(RunError, match="--nthreads 1"):
+        check_workers({"a": _worker("h", nthreads=2)}, timing=False)
