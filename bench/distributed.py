@@ -73,7 +73,8 @@ DASK_TIMING_NOTES = [
     "worker resource timing=1 (one such worker per host: one timing job at a time per host); "
     "jobs of an accuracy-only run go to any worker, side by side, and are marked timing=false",
     "Dask: the worker's event loop (heartbeats, data transfers) shares the process with the "
-    "timed passes; gc.collect() and gc.freeze() before each job, as after the local fork",
+    "timed passes; gc.collect() then gc.freeze() before each job (what the worker holds is "
+    "not scanned by the collections before the timed passes, as after the local fork)",
 ]
 
 
@@ -196,7 +197,9 @@ def run_task(
     if job.solver not in solvers.available():
         solvers.register(solver_cls, name=job.solver)
     # As the local runner's gc.freeze() before fork: what the worker holds (Dask, the
-    # sequences) moves to the permanent generation, so timed passes' collections are cheap.
+    # libraries, the shared data, what earlier jobs left) moves to the permanent
+    # generation, so the collections before timed passes scan only this job's objects
+    # (a full one costs 0.1-0.2 s here). Never unfrozen: what is frozen lives on anyway.
     gc.collect()
     gc.freeze()
     global _WATCHDOG_FILE
@@ -212,7 +215,6 @@ def run_task(
         payload = ("error", traceback.format_exc(limit=20))
     finally:
         faulthandler.cancel_dump_traceback_later()
-        gc.unfreeze()
     where["wall"] = time.perf_counter() - t0
     return payload[0], payload[1], where
 

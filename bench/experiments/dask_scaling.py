@@ -11,8 +11,10 @@ ledger row, without the cluster's start and stop):
   workers). Default suite ``random`` when it exists, else ``paper`` (a stand-in: many
   accuracy-only jobs of the same character);
 - overhead: the ``quick`` suite (timing jobs) by the local runner and on ``--cluster
-  local:1``; the difference of their run times per job, and the cluster's start + stop
-  (whole-command time minus run time, less the local runner's own).
+  local:1``; the difference of their run times per job, the same for the run time spent
+  outside the jobs (run time minus the sum of the ledger's ``wall_time``: dispatch,
+  transfers, writing; less sensitive to the machine's load), and the cluster's start +
+  stop (whole-command time minus run time, less the local runner's own).
 
 Prints one Markdown table; ``--out DIR`` keeps the results folders (default: a temporary
 folder, removed).
@@ -29,13 +31,15 @@ import time
 from pathlib import Path
 from typing import Sequence
 
+from .. import storage
 from ..suites import SUITES
 
 _SUMMARY = re.compile(r"(\d+) jobs(?: \(\d+ already done\))?: (.*) in ([0-9.]+) s -> ")
 
 
-def timed_run(args: list[str], out: Path) -> tuple[float, float, int, str]:
-    """Run ``python -m bench run ARGS --out OUT --quiet``; (command s, run s, jobs, outcomes).
+def timed_run(args: list[str], out: Path) -> tuple[float, float, int, str, float]:
+    """Run ``python -m bench run ARGS --out OUT --quiet``; (command s, run s, jobs, outcomes,
+    the sum of the ledger's per-job ``wall_time`` s).
 
     Raises
     ------
@@ -50,7 +54,8 @@ def timed_run(args: list[str], out: Path) -> tuple[float, float, int, str]:
     if proc.returncode != 0 or m is None:
         tail = proc.stderr.strip().splitlines()[-1:] or [""]
         raise RuntimeError(f"`{' '.join(cmd)}` failed (exit {proc.returncode}): {tail[0]}")
-    return took, float(m.group(3)), int(m.group(1)), m.group(2)
+    jobs_wall = float(storage.read_table(out, storage.JOBS)["wall_time"].sum())
+    return took, float(m.group(3)), int(m.group(1)), m.group(2), jobs_wall
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -85,19 +90,23 @@ def main(argv: Sequence[str] | None = None) -> int:
                 *timed_run(["--suite", "quick", "--cluster", "local:1"], base / "quick-dask"),
             )
         )
-    print("| run | command s | run s | jobs | outcomes |\n|:--|--:|--:|--:|:--|")
-    for name, took, run, jobs, outcomes in rows:
-        print(f"| {name} | {took:.1f} | {run:.1f} | {jobs} | {outcomes} |")
+    print("| run | command s | run s | jobs | sum of job walls s | outcomes |")
+    print("|:--|--:|--:|--:|--:|:--|")
+    for name, took, run, jobs, outcomes, walls in rows:
+        print(f"| {name} | {took:.1f} | {run:.1f} | {jobs} | {walls:.1f} | {outcomes} |")
     one, many, local, dask = rows
     print(
         f"\nscaling {args.suite}, local:{args.workers} / local:1: command "
         f"{many[1] / one[1]:.2f}, run {many[2] / one[2]:.2f} (target <= 0.6)"
     )
     per_job = (dask[2] - local[2]) / dask[3]
+    # run time not spent inside jobs: dispatch, transfers, writing (the replay source's
+    # computation is in both): less sensitive to the machine's load than the run times
+    outside = ((dask[2] - dask[5]) - (local[2] - local[5])) / dask[3]
     start_stop = (dask[1] - dask[2]) - (local[1] - local[2])
     print(
-        f"overhead of the Dask path on quick: {per_job * 1e3:+.0f} ms per job (run time), "
-        f"cluster start + stop {start_stop:.1f} s"
+        f"overhead of the Dask path on quick, per job: {per_job * 1e3:+.0f} ms of run time, "
+        f"{outside * 1e3:+.0f} ms outside the jobs; cluster start + stop {start_stop:.1f} s"
     )
     return 0
 
