@@ -330,7 +330,15 @@ class DaskRunner(Runner):
                 if c.scheduler
                 else f"--cluster local:{c.local_workers}: could not start ({why})"
             ) from None
-        scheduler_conf = self._client.run_on_scheduler(_configure_scheduler)
+        try:
+            scheduler_conf = self._client.run_on_scheduler(_configure_scheduler)
+        except Exception as exc:  # e.g. a scheduler that refuses pickled functions
+            raise RunError(
+                f"the Dask scheduler at {address} would not set allowed_failures = 0 "
+                f"({type(exc).__name__}: {exc}); start it with "
+                "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=0 and "
+                "DASK_DISTRIBUTED__SCHEDULER__PICKLE=True"
+            ) from None
         workers = self._eligible_workers(wait=c.connect_timeout)
         self._check_workers(workers)
         self._client.subscribe_topic(START_TOPIC, self._on_start)
