@@ -64,6 +64,8 @@ SCHEMAS: dict[str, pa.Schema] = {
             ("timing", pa.bool_()),
             ("finished", _str),
             ("parts", _str),
+            ("host", _str),
+            ("worker", _str),
         ]
     ),
     STEPS: pa.schema(

@@ -35,7 +35,7 @@ import scenarios as scenarios_pkg
 from .. import metrics
 from ..errors import ReportError
 from ..results import NETWORKS, Results, pooled, read_results
-from . import aggregate, failures, figures, findings, tables
+from . import aggregate, failures, figures, findings, hosts, tables
 from . import claims as claims_mod
 from . import families as report_families
 from . import formulations as formulations_mod
@@ -160,6 +160,7 @@ class _Writer:
         }
         self.add(
             Heading(2, "Findings"),
+            *hosts.mixed_cpu_blocks(res),  # a ranking across CPU models says so first
             Bullets([findings.as_text(f) for f in self.findings]),
             Para(
                 "Solver groups (method class of each library solver's backend, "
@@ -317,6 +318,7 @@ class _Writer:
                 "solver's own "
                 "answers did to the arm."
             ),
+            *hosts.mixed_cpu_blocks(res),
         )
         for i, p in enumerate(res.profiles):
             self.add(
