@@ -219,3 +219,10 @@ def test_solver_descriptions():
         cls = solvers.solver_class(name)
         assert cls.how and "\n" not in cls.how, name
         assert cls.packages, name
+
+
+def test_only_the_documented_solvers_are_unavailable():
+    """A setting a library refuses at set-up silently removes its solver from every suite
+    (casadi-osqp once went missing that way): only the two documented probes may fail."""
+    documented = {"casadi-hpipm", "casadi-superscs"}  # docs/SOLVERS.md, with the reasons
+    assert set(solvers.unavailable()) <= documented, solvers.unavailable()
