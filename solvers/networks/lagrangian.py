@@ -142,6 +142,7 @@ class LagrangianNetwork(NetworkSolver):
     def _validate(self) -> None:
         self._scheme = K.SCHEMES[self.cfg["scheme"]]
         self._res = np.zeros(6)
+        self._packed: np.ndarray | None = None
 
     def _reset(self) -> None:
         self._x: np.ndarray | None = None
@@ -166,8 +167,19 @@ class LagrangianNetwork(NetworkSolver):
                 blowup=1e12,
                 check_every=2,
             )
-            K.integrate(
-                x.copy(), qp.G, qp.uhat, qp.A, qp.b, idx, sgn, bnd, Cm, dm, settings, np.zeros(6)
+            K.integrate_packed(
+                x.copy(),
+                qp.G,
+                qp.uhat,
+                qp.A,
+                qp.b,
+                idx,
+                sgn,
+                bnd,
+                Cm,
+                dm,
+                K.pack(settings),
+                np.zeros(6),
             )
 
     def _cold_state(
@@ -215,20 +227,23 @@ class LagrangianNetwork(NetworkSolver):
             Cm, dm = Cm / rc[:, None], dm / rc
             Cm.setflags(write=False)
             dm.setflags(write=False)
-        settings = K.Settings(
-            c=self._penalty(),
-            k_beta=c["gain_beta"],
-            k_gamma=c["gain_gamma"],
-            dt=c["dt"],
-            max_steps=c["max_steps"],
-            scheme=self._scheme,
-            tol_primal=self.tol,
-            tol_dual=self.tol,
-            blowup=c["blowup"],
-            check_every=c["check_every"],
-        )
-        outcome, steps = K.integrate(
-            x, qp.G, qp.uhat, A, b, idx, sgn, bnd, Cm, dm, settings, self._res
+        if self._packed is None:  # constant per solver: packed once (K.pack)
+            self._packed = K.pack(
+                K.Settings(
+                    c=self._penalty(),
+                    k_beta=c["gain_beta"],
+                    k_gamma=c["gain_gamma"],
+                    dt=c["dt"],
+                    max_steps=c["max_steps"],
+                    scheme=self._scheme,
+                    tol_primal=self.tol,
+                    tol_dual=self.tol,
+                    blowup=c["blowup"],
+                    check_every=c["check_every"],
+                )
+            )
+        outcome, steps = K.integrate_packed(
+            x, qp.G, qp.uhat, A, b, idx, sgn, bnd, Cm, dm, self._packed, self._res
         )
         solve_time = clock() - t0  # the whole network run; nothing is set up per problem
         r = self._res

@@ -45,6 +45,8 @@ from .base import (
     tiny_problem,
 )
 
+_P_DT, _P_PRIME = K.FIELD["dt"], K.FIELD["prime"]
+
 
 class ProjectionNetwork(NetworkSolver):
     """Dual projection network (see module docstring)."""
@@ -123,6 +125,23 @@ class ProjectionNetwork(NetworkSolver):
             )
         self._scheme = K.SCHEMES[c["scheme"]]
         self._res = np.zeros(K.N_RES)
+        # the kernel's settings, packed once; dt and prime change per step (K.pack)
+        self._packed = K.pack(
+            K.Settings(
+                scheme=self._scheme,
+                dt=c["dt"],
+                dt_min=c["dt_min"],
+                dt_max=c["dt_max"],
+                grow=c["grow"],
+                shrink=c["shrink"],
+                max_steps=c["max_steps"],
+                delta_rel=c["delta_rel"],
+                tol_primal=self.tol,
+                tol_u=self.tol,
+                blowup=c["blowup"],
+                prime=False,
+            )
+        )
         self._u = np.empty(0)
         self._compiled: set[str] = set()
 
@@ -149,7 +168,7 @@ class ProjectionNetwork(NetworkSolver):
             blowup=1e12,
             prime=True,
         )
-        K.integrate(
+        K.integrate_packed(
             np.zeros(qp.m),
             np.empty(qp.n),
             qp.G,
@@ -158,7 +177,7 @@ class ProjectionNetwork(NetworkSolver):
             qp.b,
             qp.lb,
             qp.ub,
-            settings,
+            K.pack(settings),
             np.zeros(K.N_RES),
         )
 
@@ -265,22 +284,11 @@ class ProjectionNetwork(NetworkSolver):
                 dt0 = self._dt_next  # the continuation resumes at the step size it had reached
         if self._u.shape[0] != qp.n:
             self._u = np.empty(qp.n)
-        settings = K.Settings(
-            scheme=self._scheme,
-            dt=dt0,
-            dt_min=c["dt_min"],
-            dt_max=c["dt_max"],
-            grow=c["grow"],
-            shrink=c["shrink"],
-            max_steps=c["max_steps"],
-            delta_rel=c["delta_rel"],
-            tol_primal=self.tol,
-            tol_u=self.tol,
-            blowup=c["blowup"],
-            prime=prime,
-        )
-        outcome, steps = K.integrate(
-            lam, self._u, qp.G, qp.uhat, qp.A, qp.b, qp.lb, qp.ub, settings, self._res
+        packed = self._packed
+        packed[_P_DT] = dt0
+        packed[_P_PRIME] = prime
+        outcome, steps = K.integrate_packed(
+            lam, self._u, qp.G, qp.uhat, qp.A, qp.b, qp.lb, qp.ub, packed, self._res
         )
         solve_time = clock() - t0  # nothing is set up per problem: all of it is solve time
         res = self._res

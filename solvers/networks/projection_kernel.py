@@ -438,3 +438,38 @@ def integrate(lam, u, G, uhat, A, b, lb, ub, settings, res):
         res[R_TIME] += h
         if scheme == ADAPTIVE:
             h = min(h * settings.grow, settings.dt_max)
+
+
+#: where each ``Settings`` field sits in the array ``integrate_packed`` takes
+FIELD = {name: i for i, name in enumerate(Settings._fields)}
+
+
+def pack(settings: Settings) -> np.ndarray:
+    """``settings`` as one float64 array in field order, for ``integrate_packed``.
+
+    Numba unboxes one array in well under a microsecond, but a ``NamedTuple`` argument
+    in about 2 us and building one in Python costs another 1.3 us (measured on this
+    project's machine): at 3-5 us a solve that was half the projection network's time.
+    An adapter packs its settings once and changes the few per-step fields in place.
+    """
+    return np.array([float(v) for v in settings], dtype=np.float64)
+
+
+@njit(cache=True)
+def integrate_packed(lam, u, G, uhat, A, b, lb, ub, packed, res):  # pragma: no cover
+    """``integrate`` with its settings packed by ``pack`` (same arguments otherwise)."""
+    s = Settings(
+        int(packed[0]),
+        packed[1],
+        packed[2],
+        packed[3],
+        packed[4],
+        packed[5],
+        int(packed[6]),
+        packed[7],
+        packed[8],
+        packed[9],
+        packed[10],
+        packed[11] != 0.0,
+    )
+    return integrate(lam, u, G, uhat, A, b, lb, ub, s, res)
