@@ -104,6 +104,18 @@ COMMON_SETTINGS: dict[str, Setting] = {
 }
 
 
+class NetworkSettings(dict[str, Any]):
+    """A network's validated settings (``Network.cfg``); ``version`` counts the changes
+    made after construction, so an adapter that packed them for its kernel (``pack``)
+    sees a change with one integer comparison per solve."""
+
+    version: int = 0
+
+    def __setitem__(self, key: str, value: Any) -> None:
+        super().__setitem__(key, value)
+        self.version += 1
+
+
 class NetworkSolver(Solver):
     """Base of the network adapters: validates ``self.settings`` against ``SETTINGS``.
 
@@ -124,7 +136,7 @@ class NetworkSolver(Solver):
             raise ValueError(
                 f"{self.name}: unknown setting(s) {unknown}; valid: {', '.join(sorted(spec))}"
             )
-        cfg: dict[str, Any] = {}
+        cfg = NetworkSettings()
         for key, s in spec.items():
             value = self.settings.get(key, s.default)
             try:

@@ -143,6 +143,7 @@ class LagrangianNetwork(NetworkSolver):
         self._scheme = K.SCHEMES[self.cfg["scheme"]]
         self._res = np.zeros(6)
         self._packed: np.ndarray | None = None
+        self._packed_version = -1
 
     def _reset(self) -> None:
         self._x: np.ndarray | None = None
@@ -227,7 +228,7 @@ class LagrangianNetwork(NetworkSolver):
             Cm, dm = Cm / rc[:, None], dm / rc
             Cm.setflags(write=False)
             dm.setflags(write=False)
-        if self._packed is None:  # constant per solver: packed once (K.pack)
+        if self._packed is None or self._packed_version != c.version:  # packed (K.pack)
             self._packed = K.pack(
                 K.Settings(
                     c=self._penalty(),
@@ -242,6 +243,7 @@ class LagrangianNetwork(NetworkSolver):
                     check_every=c["check_every"],
                 )
             )
+            self._packed_version = c.version
         outcome, steps = K.integrate_packed(
             x, qp.G, qp.uhat, A, b, idx, sgn, bnd, Cm, dm, self._packed, self._res
         )

@@ -125,25 +125,33 @@ class ProjectionNetwork(NetworkSolver):
             )
         self._scheme = K.SCHEMES[c["scheme"]]
         self._res = np.zeros(K.N_RES)
-        # the kernel's settings, packed once; dt and prime change per step (K.pack)
-        self._packed = K.pack(
-            K.Settings(
-                scheme=self._scheme,
-                dt=c["dt"],
-                dt_min=c["dt_min"],
-                dt_max=c["dt_max"],
-                grow=c["grow"],
-                shrink=c["shrink"],
-                max_steps=c["max_steps"],
-                delta_rel=c["delta_rel"],
-                tol_primal=self.tol,
-                tol_u=self.tol,
-                blowup=c["blowup"],
-                prime=False,
-            )
-        )
+        self._packed_version = -1  # packed on the first solve (_pack)
         self._u = np.empty(0)
         self._compiled: set[str] = set()
+
+    def _pack(self) -> np.ndarray:
+        """The kernel's settings packed (``K.pack``), again only after ``cfg`` changed; the
+        caller writes dt and prime in place per step."""
+        c = self.cfg
+        if self._packed_version != c.version:
+            self._packed = K.pack(
+                K.Settings(
+                    scheme=self._scheme,
+                    dt=c["dt"],
+                    dt_min=c["dt_min"],
+                    dt_max=c["dt_max"],
+                    grow=c["grow"],
+                    shrink=c["shrink"],
+                    max_steps=c["max_steps"],
+                    delta_rel=c["delta_rel"],
+                    tol_primal=self.tol,
+                    tol_u=self.tol,
+                    blowup=c["blowup"],
+                    prime=False,
+                )
+            )
+            self._packed_version = c.version
+        return self._packed
 
     def _reset(self) -> None:
         self._lam: np.ndarray | None = None
@@ -284,7 +292,7 @@ class ProjectionNetwork(NetworkSolver):
                 dt0 = self._dt_next  # the continuation resumes at the step size it had reached
         if self._u.shape[0] != qp.n:
             self._u = np.empty(qp.n)
-        packed = self._packed
+        packed = self._pack()
         packed[_P_DT] = dt0
         packed[_P_PRIME] = prime
         outcome, steps = K.integrate_packed(
