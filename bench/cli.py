@@ -656,9 +656,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
 
+#: longest error line printed: room for the list of every valid solver name (about 600
+#: characters with 32 solvers), while a runaway message (a library's dump) is still cut
+MAX_ERROR_CHARS = 2000
+
+
 def _one_line(exc: BaseException) -> str:
     text = " ".join(str(exc).split())
-    return text if len(text) <= 500 else text[:480] + " ..."
+    return text if len(text) <= MAX_ERROR_CHARS else text[: MAX_ERROR_CHARS - 20] + " ..."
 
 
 if __name__ == "__main__":  # pragma: no cover
