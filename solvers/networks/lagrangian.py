@@ -52,6 +52,7 @@ from .base import (
     positive_int,
     tiny_problem,
 )
+from .packing import pack
 
 
 def _z0(v: Any) -> Any:
@@ -179,7 +180,7 @@ class LagrangianNetwork(NetworkSolver):
                 bnd,
                 Cm,
                 dm,
-                K.pack(settings),
+                pack(settings),
                 np.zeros(6),
             )
 
@@ -228,8 +229,8 @@ class LagrangianNetwork(NetworkSolver):
             Cm, dm = Cm / rc[:, None], dm / rc
             Cm.setflags(write=False)
             dm.setflags(write=False)
-        if self._packed is None or self._packed_version != c.version:  # packed (K.pack)
-            self._packed = K.pack(
+        if self._packed is None or self._packed_version != c.version:  # packed (packing.pack)
+            self._packed = pack(
                 K.Settings(
                     c=self._penalty(),
                     k_beta=c["gain_beta"],

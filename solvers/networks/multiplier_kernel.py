@@ -30,6 +30,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from .packing import field_index
+
 # Outcome codes returned by ``integrate``.
 CONVERGED = 0
 MAX_STEPS = 1
@@ -349,26 +351,15 @@ def integrate(x, G, uhat, A, b, idx, sgn, bnd, Cm, dm, settings, res):
         step += 1
 
 
-#: where each ``Settings`` field sits in the array ``integrate_packed`` takes
-FIELD = {name: i for i, name in enumerate(Settings._fields)}
-
-
-def pack(settings: Settings) -> np.ndarray:
-    """``settings`` as one float64 array in field order, for ``integrate_packed``.
-
-    Numba unboxes one array in well under a microsecond, but a ``NamedTuple`` argument
-    in about 2 us and building one in Python costs another 1.3 us (measured on this
-    project's machine): at 3-5 us a solve that was half the projection network's time.
-    An adapter packs its settings once and changes the few per-step fields in place.
-    """
-    return np.array([float(v) for v in settings], dtype=np.float64)
+#: where each ``Settings`` field sits in the array ``integrate_packed`` takes (``pack``)
+FIELD = field_index(Settings)
 
 
 @njit(cache=True)
 def integrate_packed(
     x, G, uhat, A, b, idx, sgn, bnd, Cm, dm, packed, res
 ):  # pragma: no cover - compiled
-    """``integrate`` with its settings packed by ``pack`` (same arguments otherwise)."""
+    """``integrate`` with its settings packed by ``pack`` (``solvers/networks/packing.py``)."""
     s = Settings(
         packed[0],
         packed[1],

@@ -44,6 +44,7 @@ from .base import (
     positive_int,
     tiny_problem,
 )
+from .packing import pack
 
 _P_DT, _P_PRIME = K.FIELD["dt"], K.FIELD["prime"]
 
@@ -130,11 +131,11 @@ class ProjectionNetwork(NetworkSolver):
         self._compiled: set[str] = set()
 
     def _pack(self) -> np.ndarray:
-        """The kernel's settings packed (``K.pack``), again only after ``cfg`` changed; the
+        """The kernel's settings packed (``packing.pack``), again only after ``cfg`` changed; the
         caller writes dt and prime in place per step."""
         c = self.cfg
         if self._packed_version != c.version:
-            self._packed = K.pack(
+            self._packed = pack(
                 K.Settings(
                     scheme=self._scheme,
                     dt=c["dt"],
@@ -185,7 +186,7 @@ class ProjectionNetwork(NetworkSolver):
             qp.b,
             qp.lb,
             qp.ub,
-            K.pack(settings),
+            pack(settings),
             np.zeros(K.N_RES),
         )
 

@@ -41,6 +41,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from .packing import field_index
+
 CONVERGED = 0
 MAX_STEPS = 1
 DIVERGED = 2
@@ -440,24 +442,13 @@ def integrate(lam, u, G, uhat, A, b, lb, ub, settings, res):
             h = min(h * settings.grow, settings.dt_max)
 
 
-#: where each ``Settings`` field sits in the array ``integrate_packed`` takes
-FIELD = {name: i for i, name in enumerate(Settings._fields)}
-
-
-def pack(settings: Settings) -> np.ndarray:
-    """``settings`` as one float64 array in field order, for ``integrate_packed``.
-
-    Numba unboxes one array in well under a microsecond, but a ``NamedTuple`` argument
-    in about 2 us and building one in Python costs another 1.3 us (measured on this
-    project's machine): at 3-5 us a solve that was half the projection network's time.
-    An adapter packs its settings once and changes the few per-step fields in place.
-    """
-    return np.array([float(v) for v in settings], dtype=np.float64)
+#: where each ``Settings`` field sits in the array ``integrate_packed`` takes (``pack``)
+FIELD = field_index(Settings)
 
 
 @njit(cache=True)
 def integrate_packed(lam, u, G, uhat, A, b, lb, ub, packed, res):  # pragma: no cover
-    """``integrate`` with its settings packed by ``pack`` (same arguments otherwise)."""
+    """``integrate`` with its settings packed by ``pack`` (``solvers/networks/packing.py``)."""
     s = Settings(
         int(packed[0]),
         packed[1],
