@@ -10,13 +10,27 @@ rows, e.g. a velocity damper per link-obstacle pair; both ``None`` by default, w
 the paper's problem and is stored and solved exactly as before: ``qp.p == 0`` and
 ``qp.has_inequalities`` is False). The cost in the standard form
 ``1/2 u^T P u + q^T u`` is ``P = 2 diag(G)``, ``q = -2 G * uhat`` (constant dropped).
+
+Storage: the fields G, uhat, lb, ub, b and A are read-only views of one contiguous float64
+array ``StepQP.packed`` laid out as ``PACKED_ORDER`` (A row-major), length
+``packed_size(n, m)``, so a compiled kernel takes a whole problem as one argument (each
+array handed from Python to numba costs ~0.1 us of dispatch; a read-only one more).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+
+#: the fields ``StepQP.packed`` holds, in order (each of length n, b of m, A of m x n)
+PACKED_ORDER = ("G", "uhat", "lb", "ub", "b", "A")
+
+
+def packed_size(n: int, m: int) -> int:
+    """Length of ``StepQP.packed`` for n variables and m equality rows."""
+    return 4 * n + m + m * n
 
 
 def _as_vector(name: str, value: object, n: int | None) -> np.ndarray:
@@ -47,6 +61,8 @@ class StepQP:
     ub: np.ndarray
     C: np.ndarray | None = None
     d: np.ndarray | None = None
+    #: the fields of ``PACKED_ORDER`` in one read-only array (module docstring)
+    packed: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         G = _as_vector("G", self.G, None)
@@ -79,10 +95,31 @@ class StepQP:
             raise ValueError(f"StepQP.lb: lb[{i}] = {lb[i]} > ub[{i}] = {ub[i]}")
         if (lb == np.inf).any() or (ub == -np.inf).any():
             raise ValueError("StepQP.lb/ub: a lower bound of +inf or upper bound of -inf is empty")
-        for name, arr in (("G", G), ("uhat", uhat), ("A", A), ("b", b), ("lb", lb), ("ub", ub)):
-            arr.setflags(write=False)
-            object.__setattr__(self, name, arr)
+        self._store(n, A.shape[0], {"G": G, "uhat": uhat, "lb": lb, "ub": ub, "b": b, "A": A})
         self._check_inequalities(n)
+
+    def _store(self, n: int, m: int, arrays: dict[str, np.ndarray]) -> None:
+        """Copy the validated arrays into one read-only ``packed`` array and make the
+        fields views of it (``PACKED_ORDER``)."""
+        buf = np.empty(packed_size(n, m))
+        o = 0
+        for name in PACKED_ORDER:
+            arr = arrays[name]
+            buf[o : o + arr.size] = arr.reshape(-1)
+            o += arr.size
+        buf.setflags(write=False)  # views taken after this are read-only too
+        o = 0
+        for name in PACKED_ORDER:
+            shape = arrays[name].shape
+            size = arrays[name].size
+            object.__setattr__(self, name, buf[o : o + size].reshape(shape))
+            o += size
+        object.__setattr__(self, "packed", buf)
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        # Rebuilt through the constructor, so the fields are views of ``packed`` again
+        # after pickling (Dask, multiprocessing), not separate copies.
+        return (type(self), (self.G, self.uhat, self.A, self.b, self.lb, self.ub, self.C, self.d))
 
     def _check_inequalities(self, n: int) -> None:
         """Validate and freeze ``C`` (p, n) and ``d`` (p,): both or neither, finite."""

@@ -52,6 +52,7 @@ from .duals import projection_duals
 from .packing import pack
 
 _P_DT, _P_PRIME = K.FIELD["dt"], K.FIELD["prime"]
+_S_LAST_DT = K.S_X + K.R_LAST_DT
 
 
 class ProjectionNetwork(NetworkSolver):
@@ -136,14 +137,13 @@ class ProjectionNetwork(NetworkSolver):
                 f"(the explicit step is unstable beyond), got {c['dt']}"
             )
         self._scheme = K.SCHEMES[c["scheme"]]
-        self._res = np.zeros(K.N_RES)
         self._packed_version = -1  # packed on the first solve (_pack)
         self._u = np.empty(0)
         self._compiled: set[str] = set()
 
     def _pack(self) -> np.ndarray:
         """The kernel's settings packed (``packing.pack``), again only after ``cfg`` changed; the
-        caller writes dt and prime in place per step."""
+        single solve copies them into its state array, the batch takes dt and prime apart."""
         c = self.cfg
         if self._packed_version != c.version:
             self._packed = pack(
@@ -166,8 +166,9 @@ class ProjectionNetwork(NetworkSolver):
         return self._packed
 
     def _reset(self) -> None:
-        self._lam: np.ndarray | None = None
+        self._warm = False  # the state holds a settled step to warm-start from
         self._dt_next = 0.0
+        self._state_key: tuple[int, int, int] | None = None  # (n, m, cfg version)
         self._y: np.ndarray | None = None  # (lam, nu) of the primal-dual network
         self._y_shape: tuple[int, int, int] | None = None
         # solve_batch's per-slot warm start: ((K, n, m), lam, u, next dt, settled)
@@ -190,18 +191,28 @@ class ProjectionNetwork(NetworkSolver):
             blowup=1e12,
             prime=True,
         )
-        K.integrate_packed(
-            np.zeros(qp.m),
-            np.empty(qp.n),
-            qp.G,
-            qp.uhat,
-            qp.A,
-            qp.b,
-            qp.lb,
-            qp.ub,
-            pack(settings),
-            np.zeros(K.N_RES),
-        )
+        state = np.zeros(K.state_size(qp.n, qp.m))
+        state[: len(K.FIELD)] = pack(settings)
+        state[K.S_N], state[K.S_M], state[K.S_COLD] = qp.n, qp.m, 1.0
+        K.solve_packed(qp.packed, state)
+
+    def _state_for(self, n: int, m: int) -> np.ndarray:
+        """The kernel's state array (``projection_kernel.solve_packed``) for this shape and
+        these settings, made anew (and the warm start dropped) when either changed; views
+        of its lam, u and residual slots kept beside it."""
+        key = (n, m, self.cfg.version)
+        if self._state_key != key:
+            st = np.zeros(K.state_size(n, m))
+            st[: len(K.FIELD)] = self._pack()
+            st[K.S_N], st[K.S_M] = n, m
+            self._state = st
+            lay, x = K.layout(n, m), st[K.S_X :]
+            self._lam_v = x[lay.lam : lay.lam + m]
+            self._u_v = x[lay.u : lay.u + n]
+            self._res_v = x[: K.N_RES]
+            self._state_key = key
+            self._warm = False
+        return self._state
 
     @staticmethod
     def _compile_pd() -> None:
@@ -299,31 +310,26 @@ class ProjectionNetwork(NetworkSolver):
                 self._compiled.add("pd")
             return self._solve_rows(qp)
         c = self.cfg
-        t0 = clock()
-        lam = self._lam
-        dt0 = c["dt"]
-        prime = False
-        if lam is None or not c["warm_start"] or lam.shape[0] != qp.m or self._u.shape[0] != qp.n:
-            lam = np.zeros(qp.m)
-        else:
-            prime = c["warm_prime"]
-            if c["scheme"] == "adaptive" and c["warm_dt"]:
-                dt0 = self._dt_next  # the continuation resumes at the step size it had reached
-        if self._u.shape[0] != qp.n:
-            self._u = np.empty(qp.n)
-        packed = self._pack()
-        packed[_P_DT] = dt0
-        packed[_P_PRIME] = prime
-        outcome, steps = K.integrate_packed(
-            lam, self._u, qp.G, qp.uhat, qp.A, qp.b, qp.lb, qp.ub, packed, self._res
+        st = self._state_for(qp.n, qp.m)
+        warm = self._warm and c["warm_start"]
+        st[_P_PRIME] = warm and c["warm_prime"]
+        # warm, the continuation resumes at the step size it had reached
+        st[_P_DT] = (
+            self._dt_next if warm and c["scheme"] == "adaptive" and c["warm_dt"] else c["dt"]
         )
-        solve_time = clock() - t0  # nothing is set up per problem: all of it is solve time
-        if outcome == K.CONVERGED:
-            self._lam = lam
-            self._dt_next = float(self._res[K.R_LAST_DT])
-        else:
-            self._lam = None  # never warm-start from a failed run
-        return self._solution(qp, outcome, steps, self._res, lam, self._u, solve_time, None)
+        st[K.S_COLD] = not warm
+        # Timed: the compiled call alone, as CasADi's evaluate() is (the Python above is
+        # the adapter's, measured apart by ``bench overhead``); nothing is set up per
+        # problem, so all of it is solve time.
+        t0 = clock()
+        outcome, steps = K.solve_packed(qp.packed, st)
+        solve_time = clock() - t0
+        self._warm = outcome == K.CONVERGED  # never warm-start from a failed run
+        if self._warm:
+            self._dt_next = float(st[_S_LAST_DT])
+        return self._solution(
+            qp, outcome, steps, self._res_v, self._lam_v, self._u_v, solve_time, None
+        )
 
     def _solution(
         self,
@@ -368,6 +374,9 @@ class ProjectionNetwork(NetworkSolver):
         if outcome == K.MAX_STEPS:
             info["reason"] = f"not settled within max_steps={c['max_steps']}"
             return Solution(Status.MAX_ITER, iterations=steps, solve_time=solve_time, info=info)
+        if outcome == K.BAD_SHAPE:  # a bug of this adapter's, never a property of the problem
+            info["reason"] = f"kernel state not made for n = {qp.n}, m = {qp.m}"
+            return Solution(Status.ERROR, iterations=steps, solve_time=solve_time, info=info)
         info["reason"] = (
             "diverged (non-finite or exploding multipliers; the problem may be infeasible)"
         )

@@ -3,10 +3,10 @@ across the problems (numba ``prange``), each problem integrated by the very kern
 ``solve`` runs (``projection_kernel.integrate``) and its answer claim-checked by the very
 function ``Solver.solve`` uses (``solvers.claims.claim_residuals``), inside the same loop.
 
-The problems arrive packed as stacked arrays (``stack``): K problems with n variables and
-m equality rows give G, uhat, lb, ub of shape (K, n), A of shape (K, m, n) and b of shape
-(K, m). Numba's threads (``numba.get_num_threads()``, by default one per core) share the
-K problems; each problem's arithmetic is the single kernel's, so a batch answer equals the
+The problems arrive stacked (``stack``): K problems with n variables and m equality rows
+give one (K, packed_size(n, m)) array whose row k is problem k's ``StepQP.packed``.
+Numba's threads (``numba.get_num_threads()``, by default one per core) share the K
+problems; each problem's arithmetic is the single kernel's, so a batch answer equals the
 single solve's from the same start.
 """
 
@@ -27,14 +27,9 @@ N_CLAIM = 4
 
 
 class Stacked(NamedTuple):
-    """K same-shape problems as stacked float64 arrays (see module docstring)."""
+    """K same-shape problems stacked (see module docstring)."""
 
-    G: np.ndarray
-    uhat: np.ndarray
-    A: np.ndarray
-    b: np.ndarray
-    lb: np.ndarray
-    ub: np.ndarray
+    data: np.ndarray  # (K, packed_size(n, m)): row k is problem k's ``StepQP.packed``
 
 
 class BatchRun(NamedTuple):
@@ -59,28 +54,45 @@ def same_shape(qps: Sequence[StepQP]) -> bool:
 
 
 def stack(qps: Sequence[StepQP]) -> Stacked:
-    """The problems' arrays stacked along a new first axis (shapes in the module
-    docstring); the problems must pass ``same_shape``."""
-    # np.array over a list of same-shape arrays: a third of np.stack's time
-    return Stacked(
-        np.array([qp.G for qp in qps]),
-        np.array([qp.uhat for qp in qps]),
-        np.array([qp.A for qp in qps]),
-        np.array([qp.b for qp in qps]),
-        np.array([qp.lb for qp in qps]),
-        np.array([qp.ub for qp in qps]),
-    )
+    """The problems' ``StepQP.packed`` arrays stacked into rows (module docstring); the
+    problems must pass ``same_shape``."""
+    # np.array over a list of same-length arrays: one copy, a third of np.stack's time
+    return Stacked(np.array([qp.packed for qp in qps]))
 
 
 @njit(cache=True)
-def _one(k, lam, u, G, uhat, A, b, lb, ub, packed, dt0, prime, tol, res, claim, outcome, steps):
-    """Problem k of ``integrate_batch`` (its parameters there)."""  # pragma: no cover
-    s = K.settings_of(packed, dt0[k], prime[k])
-    o, st = K.integrate(lam[k], u[k], G[k], uhat[k], A[k], b[k], lb[k], ub[k], s, res[k])
+def _one(k, lam, u, data, packed, dt0, prime, tol, res, claim, outcome, steps, X):
+    """Problem k of ``integrate_batch`` (its parameters there; ``X`` (K, W) the problems'
+    state rows, W at least ``projection_kernel.layout(n, m).size``)."""  # pragma: no cover
+    n, m = u.shape[1], lam.shape[1]
+    L = K.layout(n, m)  # here, not passed in: a parfor cannot take a NamedTuple through
+    x = X[k]
+    for j in range(m):
+        x[L.lam + j] = lam[k, j]
+    for i in range(n):
+        x[L.u + i] = u[k, i]
+    q = data[k]
+    o, st = K.integrate(q, x, L, K.settings_of(packed, dt0[k], prime[k]))
+    for j in range(m):
+        lam[k, j] = x[L.lam + j]
+    for i in range(n):
+        u[k, i] = x[L.u + i]
+    for j in range(K.N_RES):
+        res[k, j] = x[j]
     outcome[k] = o
     steps[k] = st
     if o == K.CONVERGED:
-        e, bd, sr, stol = claim_residuals(G[k], uhat[k], A[k], b[k], lb[k], ub[k], u[k], tol)
+        oA = 4 * n + m
+        e, bd, sr, stol = claim_residuals(
+            q[0:n],
+            q[n : 2 * n],
+            q[oA:].reshape((m, n)),
+            q[4 * n : oA],
+            q[2 * n : 3 * n],
+            q[3 * n : 4 * n],
+            u[k],
+            tol,
+        )
         claim[k, 0] = e
         claim[k, 1] = bd
         claim[k, 2] = sr
@@ -89,7 +101,7 @@ def _one(k, lam, u, G, uhat, A, b, lb, ub, packed, dt0, prime, tol, res, claim, 
 
 @njit(parallel=True, cache=True)
 def integrate_batch(
-    lam, u, G, uhat, A, b, lb, ub, packed, dt0, prime, tol, res, claim, outcome, steps
+    lam, u, data, packed, dt0, prime, tol, res, claim, outcome, steps
 ):  # pragma: no cover - compiled
     """Integrate K networks, problem k from ``lam[k]`` (updated in place), in parallel.
 
@@ -99,8 +111,8 @@ def integrate_batch(
         The multipliers; each row the final state of its problem on return.
     u : float64 array (K, n)
         Receives each problem's output (holds the previous output where ``prime[k]``).
-    G, uhat, lb, ub : float64 arrays (K, n); A : (K, m, n); b : (K, m)
-        The stacked problems.
+    data : float64 array (K, packed_size(n, m))
+        The stacked problems (``stack``).
     packed : float64 array
         The kernel settings packed by ``packing.pack`` (dt and prime taken from below).
     dt0 : float64 array (K,)
@@ -117,15 +129,18 @@ def integrate_batch(
     outcome, steps : int64 arrays (K,)
         Receive each problem's outcome code and evaluated steps.
     """
-    for k in prange(G.shape[0]):
-        _one(k, lam, u, G, uhat, A, b, lb, ub, packed, dt0, prime, tol, res, claim, outcome, steps)
+    # the state rows: one allocation per batch
+    X = np.empty((data.shape[0], K.layout(u.shape[1], lam.shape[1]).size))
+    for k in prange(data.shape[0]):
+        _one(k, lam, u, data, packed, dt0, prime, tol, res, claim, outcome, steps, X)
 
 
 @njit(cache=True)
 def integrate_batch_serial(
-    lam, u, G, uhat, A, b, lb, ub, packed, dt0, prime, tol, res, claim, outcome, steps
+    lam, u, data, packed, dt0, prime, tol, res, claim, outcome, steps
 ):  # pragma: no cover - compiled
     """``integrate_batch`` on the calling thread (small batches, where waking numba's
     threads costs more than it saves: milliseconds on a loaded machine)."""
-    for k in range(G.shape[0]):
-        _one(k, lam, u, G, uhat, A, b, lb, ub, packed, dt0, prime, tol, res, claim, outcome, steps)
+    X = np.empty((data.shape[0], K.layout(u.shape[1], lam.shape[1]).size))
+    for k in range(data.shape[0]):
+        _one(k, lam, u, data, packed, dt0, prime, tol, res, claim, outcome, steps, X)

@@ -46,13 +46,14 @@ from .packing import field_index
 CONVERGED = 0
 MAX_STEPS = 1
 DIVERGED = 2
+BAD_SHAPE = 3  # ``solve_packed``: the problem's length does not fit the state's n and m
 
 EULER = 0
 LINEAR_IMPLICIT = 1
 ADAPTIVE = 2
 SCHEMES = {"euler": EULER, "linear-implicit": LINEAR_IMPLICIT, "adaptive": ADAPTIVE}
 
-# res[] slots written by ``integrate``
+# slots at the start of a problem's state row (``Layout``) written by ``integrate``
 R_PRIMAL = 0  # max |A u - b|
 R_PREDICTED = 1  # predicted remaining change in u (see ``integrate``)
 R_LAM = 2  # max |lam|
@@ -103,209 +104,280 @@ class Settings(NamedTuple):
     prime: bool
 
 
+class Layout(NamedTuple):
+    """Where everything of one problem's network sits in its state row ``x`` (float64,
+    length ``size``): offsets of the vectors and m x m matrices (row-major) below. Built
+    by ``layout``; the same for a single solve and for each problem of a batch.
+
+    Attributes
+    ----------
+    n, m : int
+        Variables and equality rows.
+    lam, u : int
+        The multipliers (m) and the output (n): the network's state and answer.
+    w : int
+        The output layer's gains ``1 / 2G`` (n).
+    u2, free, free2 : int
+        A trial output (n) and the free-variable flags (n each: 1.0 strictly inside the
+        bounds, 0.0 on one) of the current and the trial state.
+    r, r2, d, rhs, lam2 : int
+        Residuals ``A u - b`` of the current and the trial state, a step, a right-hand
+        side and a trial state (m each).
+    M, Mf, K, SF : int
+        The metric ``M``, its Cholesky factor, a scratch matrix and ``S_F`` (m x m each).
+    size : int
+        The row's length (the ``N_RES`` residual slots ``R_*`` first).
+    """
+
+    n: int
+    m: int
+    lam: int
+    u: int
+    w: int
+    u2: int
+    free: int
+    free2: int
+    r: int
+    r2: int
+    d: int
+    rhs: int
+    lam2: int
+    M: int
+    Mf: int
+    K: int
+    SF: int
+    size: int
+
+
+@njit(cache=True)
+def layout(n, m):  # pragma: no cover - compiled
+    """The ``Layout`` of a problem with n variables and m rows."""
+    o_lam = N_RES
+    o_u = o_lam + m
+    o_w = o_u + n
+    o_u2 = o_w + n
+    o_free = o_u2 + n
+    o_free2 = o_free + n
+    o_r = o_free2 + n
+    o_M = o_r + 5 * m
+    mm = m * m
+    return Layout(
+        n,
+        m,
+        o_lam,
+        o_u,
+        o_w,
+        o_u2,
+        o_free,
+        o_free2,
+        o_r,
+        o_r + m,
+        o_r + 2 * m,
+        o_r + 3 * m,
+        o_r + 4 * m,
+        o_M,
+        o_M + mm,
+        o_M + 2 * mm,
+        o_M + 3 * mm,
+        o_M + 4 * mm,
+    )
+
+
+# The problem ``q`` is ``StepQP.packed``: G, uhat, lb, ub (n each), b (m), A (m x n,
+# row-major). Its entries are read as q[i] (G), q[n + i] (uhat), q[2n + i] (lb),
+# q[3n + i] (ub), q[4n + k] (b) and q[4n + m + k n + i] (A[k, i]).
+
+
 @njit(cache=True, inline="always")
-def _chol_subst(L, rhs, out, m):
-    """Solve L L^T out = rhs, L the lower Cholesky factor held in the lower triangle of ``L``."""
+def _chol_subst(x, oL, orhs, oout, m):
+    """Solve L L^T out = rhs, L the lower Cholesky factor held in the lower triangle of
+    the m x m matrix at x[oL]; rhs at x[orhs], out at x[oout] (may be the same)."""
     for i in range(m):
-        t = rhs[i]
+        t = x[orhs + i]
         for k in range(i):
-            t -= L[i, k] * out[k]
-        out[i] = t / L[i, i]
+            t -= x[oL + i * m + k] * x[oout + k]
+        x[oout + i] = t / x[oL + i * m + i]
     for i in range(m - 1, -1, -1):
-        t = out[i]
+        t = x[oout + i]
         for k in range(i + 1, m):
-            t -= L[k, i] * out[k]
-        out[i] = t / L[i, i]
+            t -= x[oL + k * m + i] * x[oout + k]
+        x[oout + i] = t / x[oL + i * m + i]
 
 
 @njit(cache=True, inline="always")
-def _chol_solve(K, rhs, out, m):
-    """Solve K out = rhs for symmetric positive definite K (m x m); K is overwritten by
-    its Cholesky factor. Returns False if K is not numerically positive definite."""
+def _chol_solve(x, oK, orhs, oout, m):
+    """Solve K out = rhs for the symmetric positive definite m x m K at x[oK] (overwritten
+    by its Cholesky factor). Returns False if K is not numerically positive definite."""
     for j in range(m):
-        s = K[j, j]
+        s = x[oK + j * m + j]
         for k in range(j):
-            s -= K[j, k] * K[j, k]
+            s -= x[oK + j * m + k] * x[oK + j * m + k]
         if not s > 0.0:
             return False
-        d = np.sqrt(s)
-        K[j, j] = d
+        dj = np.sqrt(s)
+        x[oK + j * m + j] = dj
         for i in range(j + 1, m):
-            t = K[i, j]
+            t = x[oK + i * m + j]
             for k in range(j):
-                t -= K[i, k] * K[j, k]
-            K[i, j] = t / d
-    _chol_subst(K, rhs, out, m)
+                t -= x[oK + i * m + k] * x[oK + j * m + k]
+            x[oK + i * m + j] = t / dj
+    _chol_subst(x, oK, orhs, oout, m)
     return True
 
 
-@njit(cache=True, inline="always")
-def _output(lam, u, free, r, G, w, uhat, A, b, lb, ub, n, m):
-    """Output layer at ``lam``: writes u, free, r = A u - b; returns the dual value d."""
+@njit(cache=True)
+def _output(q, x, L, olam, ou, ofree, o_r):  # pragma: no cover - compiled
+    """Output layer at the multipliers x[olam]: writes u (x[ou]), the free flags
+    (x[ofree]) and r = A u - b (x[o_r]); returns the dual value d."""
+    n, m = L.n, L.m
+    oA = 4 * n + m
     for i in range(n):
         v = 0.0
         for k in range(m):
-            v += A[k, i] * lam[k]
-        v = uhat[i] - w[i] * v
-        if v <= lb[i]:
-            u[i] = lb[i]
-            free[i] = False
-        elif v >= ub[i]:
-            u[i] = ub[i]
-            free[i] = False
+            v += q[oA + k * n + i] * x[olam + k]
+        v = q[n + i] - x[L.w + i] * v
+        if v <= q[2 * n + i]:
+            x[ou + i] = q[2 * n + i]
+            x[ofree + i] = 0.0
+        elif v >= q[3 * n + i]:
+            x[ou + i] = q[3 * n + i]
+            x[ofree + i] = 0.0
         else:
-            u[i] = v
-            free[i] = True
+            x[ou + i] = v
+            x[ofree + i] = 1.0
     dval = 0.0
     for i in range(n):
-        e = u[i] - uhat[i]
-        dval += G[i] * e * e
+        e = x[ou + i] - q[n + i]
+        dval += q[i] * e * e
     for k in range(m):
-        s = -b[k]
+        s = -q[4 * n + k]
         for i in range(n):
-            s += A[k, i] * u[i]
-        r[k] = s
-        dval += lam[k] * s
+            s += q[oA + k * n + i] * x[ou + i]
+        x[o_r + k] = s
+        dval += x[olam + k] * s
     return dval
 
 
 @njit(cache=True)
-def _metric(A, w, delta_rel, n, m):
-    """M = A W A^T + delta I, delta = delta_rel x its mean diagonal (+ 1e-300), (m, m)."""
-    M = np.zeros((m, m))
+def _metric(q, x, L, delta_rel):  # pragma: no cover - compiled
+    """M = A W A^T + delta I into x[L.M], delta = delta_rel x its mean diagonal
+    (+ 1e-300)."""
+    n, m = L.n, L.m
+    oA = 4 * n + m
     for k in range(m):
         for j in range(k + 1):
             s = 0.0
             for i in range(n):
-                s += A[k, i] * w[i] * A[j, i]
-            M[k, j] = s
-            M[j, k] = s
+                s += q[oA + k * n + i] * x[L.w + i] * q[oA + j * n + i]
+            x[L.M + k * m + j] = s
+            x[L.M + j * m + k] = s
     tr = 0.0
     for k in range(m):
-        tr += M[k, k]
+        tr += x[L.M + k * m + k]
     delta = delta_rel * tr / max(m, 1) + 1e-300
     for k in range(m):
-        M[k, k] += delta
-    return M
+        x[L.M + k * m + k] += delta
 
 
 @njit(cache=True)
-def _prime(lam, u, free, r, K, rhs, lam2, free2, u2, G, w, uhat, A, b, lb, ub, n, m):
-    """Warm start from the previous output held in ``u``: the multipliers that make the
+def _prime(q, x, L):  # pragma: no cover - compiled
+    """Warm start from the previous output held at x[L.u]: the multipliers that make the
     output layer reproduce it on its free variables (weighted least squares, regularised
-    towards the previous ``lam``), written into ``lam`` if the Lyapunov function agrees.
-    ``free``, ``r``, ``K``, ``rhs``, ``lam2``, ``free2``, ``u2`` are scratch."""
+    towards the previous lam), written into x[L.lam] if the Lyapunov function agrees.
+    Uses free, r, K, rhs, lam2, free2, u2 as scratch."""
+    n, m = L.n, L.m
+    oA = 4 * n + m
     for i in range(n):
-        free2[i] = lb[i] < u[i] < ub[i]
-        u2[i] = u[i]
+        ui = x[L.u + i]
+        x[L.free2 + i] = 1.0 if q[2 * n + i] < ui < q[3 * n + i] else 0.0
+        x[L.u2 + i] = ui
     for k in range(m):
         s = 0.0
         for i in range(n):
-            if free2[i]:
-                s += w[i] * A[k, i] * (uhat[i] - u2[i])
+            if x[L.free2 + i] != 0.0:
+                s += x[L.w + i] * q[oA + k * n + i] * (q[n + i] - x[L.u2 + i])
         for j in range(m):
             t = 0.0
             for i in range(n):
-                if free2[i]:
-                    t += w[i] * w[i] * A[k, i] * A[j, i]
-            K[k, j] = t
-        rhs[k] = s
+                if x[L.free2 + i] != 0.0:
+                    wi = x[L.w + i]
+                    t += wi * wi * q[oA + k * n + i] * q[oA + j * n + i]
+            x[L.K + k * m + j] = t
+        x[L.rhs + k] = s
     reg = 0.0
     for k in range(m):
-        reg += K[k, k]
+        reg += x[L.K + k * m + k]
     reg = 1e-8 * reg / m + 1e-300
     for k in range(m):
-        K[k, k] += reg
-        rhs[k] += reg * lam[k]
-    if _chol_solve(K, rhs, lam2, m):
-        d_old = _output(lam, u, free, r, G, w, uhat, A, b, lb, ub, n, m)
-        d_new = _output(lam2, u, free, r, G, w, uhat, A, b, lb, ub, n, m)
+        x[L.K + k * m + k] += reg
+        x[L.rhs + k] += reg * x[L.lam + k]
+    if _chol_solve(x, L.K, L.rhs, L.lam2, m):
+        d_old = _output(q, x, L, L.lam, L.u, L.free, L.r)
+        d_new = _output(q, x, L, L.lam2, L.u, L.free, L.r)
         if d_new > d_old:
             for k in range(m):
-                lam[k] = lam2[k]
+                x[L.lam + k] = x[L.lam2 + k]
 
 
 @njit(cache=True)
-def _free_metric(SF, A, w, free, n, m):
-    """S_F = A_F W_F A_F^T (m, m) into ``SF``, F the variables inside their bounds."""
+def _free_metric(q, x, L):  # pragma: no cover - compiled
+    """S_F = A_F W_F A_F^T (m x m) into x[L.SF], F the variables flagged free."""
+    n, m = L.n, L.m
+    oA = 4 * n + m
     for k in range(m):
         for j in range(k + 1):
             s = 0.0
             for i in range(n):
-                if free[i]:
-                    s += A[k, i] * w[i] * A[j, i]
-            SF[k, j] = s
-            SF[j, k] = s
+                if x[L.free + i] != 0.0:
+                    s += q[oA + k * n + i] * x[L.w + i] * q[oA + j * n + i]
+            x[L.SF + k * m + j] = s
+            x[L.SF + j * m + k] = s
 
 
 @njit(cache=True)
-def _predicted_du(r, SF, M, K, d, A, w, free, delta_rel, n, m):
+def _predicted_du(q, x, L, delta_rel):  # pragma: no cover - compiled
     """The network's predicted distance to equilibrium in u:
-    ``max |W_F A_F^T (S_F + delta_rel M)^-1 r|`` (``K``, ``d`` scratch; NaN-propagating)."""
-    for k in range(m):
-        for j in range(m):
-            K[k, j] = SF[k, j] + delta_rel * M[k, j]
-    _chol_solve(K, r, d, m)
+    ``max |W_F A_F^T (S_F + delta_rel M)^-1 r|`` (K and d scratch; NaN-propagating)."""
+    n, m = L.n, L.m
+    oA = 4 * n + m
+    for k in range(m * m):
+        x[L.K + k] = x[L.SF + k] + delta_rel * x[L.M + k]
+    _chol_solve(x, L.K, L.r, L.d, m)
     du = 0.0
     for i in range(n):
-        if free[i]:
+        if x[L.free + i] != 0.0:
             s = 0.0
             for k in range(m):
-                s += A[k, i] * d[k]
-            if not abs(w[i] * s) <= du:
-                du = abs(w[i] * s)
+                s += q[oA + k * n + i] * x[L.d + k]
+            if not abs(x[L.w + i] * s) <= du:
+                du = abs(x[L.w + i] * s)
     return du
 
 
 @njit(cache=True)
-def _implicit_step(
-    lam,
-    h,
-    steps,
-    M,
-    SF,
-    K,
-    r,
-    rhs,
-    d,
-    lam2,
-    u2,
-    free2,
-    r2,
-    G,
-    w,
-    uhat,
-    A,
-    b,
-    lb,
-    ub,
-    dval,
-    settings,
-    res,
-    n,
-    m,
-):
-    """Linearly implicit Euler trial steps from ``lam`` (not changed) into ``lam2`` /
-    ``u2`` / ``free2`` / ``r2``, of size ``h``; under ADAPTIVE a step that lowers the
-    Lyapunov function beyond rounding is rejected (counted in ``res[R_REJECTED]``) and
-    retried with ``h * shrink`` (never below ``dt_min``). Returns (h, steps, dual value)
-    of the step taken."""
+def _implicit_step(q, x, L, h, steps, dval, settings):  # pragma: no cover - compiled
+    """Linearly implicit Euler trial steps from lam (not changed) into lam2 / u2 / free2
+    / r2, of size ``h``; under ADAPTIVE a step that lowers the Lyapunov function beyond
+    rounding is rejected (counted in the slot R_REJECTED) and retried with
+    ``h * shrink`` (never below ``dt_min``). Returns (h, steps, dual value) of the step
+    taken."""
+    m = L.m
     while True:
         for k in range(m):
             for j in range(m):
-                K[k, j] = M[k, j] + h * SF[k, j]
-            rhs[k] = h * r[k]
-        _chol_solve(K, rhs, d, m)
+                x[L.K + k * m + j] = x[L.M + k * m + j] + h * x[L.SF + k * m + j]
+            x[L.rhs + k] = h * x[L.r + k]
+        _chol_solve(x, L.K, L.rhs, L.d, m)
         for k in range(m):
-            lam2[k] = lam[k] + d[k]
-        dval2 = _output(lam2, u2, free2, r2, G, w, uhat, A, b, lb, ub, n, m)
+            x[L.lam2 + k] = x[L.lam + k] + x[L.d + k]
+        dval2 = _output(q, x, L, L.lam2, L.u2, L.free2, L.r2)
         steps += 1
         if settings.scheme == LINEAR_IMPLICIT or h <= settings.dt_min:
             break
         # Accept unless the Lyapunov function fell by more than rounding.
         if dval2 >= dval - 1e-13 * (1.0 + abs(dval)):
             break
-        res[R_REJECTED] += 1.0
+        x[R_REJECTED] += 1.0
         h = max(h * settings.shrink, settings.dt_min)
         if steps >= settings.max_steps:
             break
@@ -313,24 +385,22 @@ def _implicit_step(
 
 
 @njit(cache=True)
-def integrate(lam, u, G, uhat, A, b, lb, ub, settings, res):
-    """Integrate the network from ``lam`` (updated in place) until it settles.
+def integrate(q, x, L, settings):  # pragma: no cover - compiled
+    """Integrate the network of problem ``q`` from the multipliers held in ``x`` until it
+    settles.
 
     Parameters
     ----------
-    lam : float64 array (m,)
-        The multipliers; the final state on return.
-    u : float64 array (n,)
-        Receives the output layer at the final state (holds the previous output on entry
-        when ``settings.prime``, see the module docstring).
-    G, uhat, lb, ub : float64 arrays (n,)
-        The cost's weights and target, and the bounds.
-    A : float64 array (m, n); b : float64 array (m,)
-        The equality rows ``A u = b``.
+    q : float64 array (``StepQP.packed``)
+        The problem: G, uhat, lb, ub (n each), b (m), A (m x n, row-major).
+    x : float64 array (``L.size``,)
+        The network's state row (``Layout``): lam on entry (updated in place), the output
+        u on return (holding the previous output on entry when ``settings.prime``, see
+        the module docstring), the residual slots ``R_*`` at its start, the rest scratch.
+    L : Layout
+        Offsets in ``x`` (``layout(n, m)``).
     settings : Settings
         The scalar settings (scheme, steps, tolerances, caps, prime).
-    res : float64 array (N_RES,)
-        Receives the slots named ``R_*`` above.
 
     Returns
     -------
@@ -342,51 +412,44 @@ def integrate(lam, u, G, uhat, A, b, lb, ub, settings, res):
     Settled, checked at every accepted state: ``max |A u - b| <= tol_primal`` and the
     network's own predicted distance to equilibrium
     ``max |W_F A_F^T (S_F + delta_rel M)^-1 r| <= tol_u`` (the change in u that removes r
-    if the active set stays).
+    if the active set stays). No array is made or sliced here: every vector is an offset
+    into ``x`` (numba's reference counting of array views cost four fifths of a
+    warm-started solve).
     """
+    n, m = L.n, L.m
     scheme = settings.scheme
     dt = settings.dt
-    n = G.shape[0]
-    m = b.shape[0]
-    w = np.empty(n)
     for i in range(n):
-        w[i] = 0.5 / G[i]
-    M = _metric(A, w, settings.delta_rel, n, m)
-    Mf = M.copy()  # Cholesky factor of M, for the explicit scheme
-    r = np.empty(m)
-    r2 = np.empty(m)
-    d = np.zeros(m)
-    rhs = np.zeros(m)
-    lam2 = np.empty(m)
-    K = np.empty((m, m))
-    SF = np.empty((m, m))
-    free = np.empty(n, dtype=np.bool_)
-    free2 = np.empty(n, dtype=np.bool_)
-    u2 = np.empty(n)
-    res[R_TIME] = 0.0
-    res[R_REJECTED] = 0.0
-    if not _chol_solve(Mf, rhs, d, m):
+        x[L.w + i] = 0.5 / q[i]
+    for k in range(m):
+        x[L.rhs + k] = 0.0
+    _metric(q, x, L, settings.delta_rel)
+    for k in range(m * m):
+        x[L.Mf + k] = x[L.M + k]
+    x[R_TIME] = 0.0
+    x[R_REJECTED] = 0.0
+    if not _chol_solve(x, L.Mf, L.rhs, L.d, m):  # factor M once, for the explicit scheme
         return DIVERGED, 0
     h = dt
     if settings.prime and m > 0:
-        _prime(lam, u, free, r, K, rhs, lam2, free2, u2, G, w, uhat, A, b, lb, ub, n, m)
-    dval = _output(lam, u, free, r, G, w, uhat, A, b, lb, ub, n, m)
+        _prime(q, x, L)
+    dval = _output(q, x, L, L.lam, L.u, L.free, L.r)
     steps = 0
     while True:
         big = 0.0
         for k in range(m):
-            if not abs(lam[k]) <= big:  # written so that a NaN propagates into big
-                big = abs(lam[k])
+            if not abs(x[L.lam + k]) <= big:  # written so that a NaN propagates into big
+                big = abs(x[L.lam + k])
         r_max = 0.0
         for k in range(m):
-            if not abs(r[k]) <= r_max:  # NaN-propagating max
-                r_max = abs(r[k])
-        _free_metric(SF, A, w, free, n, m)
-        du = _predicted_du(r, SF, M, K, d, A, w, free, settings.delta_rel, n, m)
-        res[R_PRIMAL] = r_max
-        res[R_PREDICTED] = du
-        res[R_LAM] = big
-        res[R_LAST_DT] = h
+            if not abs(x[L.r + k]) <= r_max:  # NaN-propagating max
+                r_max = abs(x[L.r + k])
+        _free_metric(q, x, L)
+        du = _predicted_du(q, x, L, settings.delta_rel)
+        x[R_PRIMAL] = r_max
+        x[R_PREDICTED] = du
+        x[R_LAM] = big
+        x[R_LAST_DT] = h
         # Divergence first: max() drops NaNs, so residuals of a NaN state read small.
         if not (big <= settings.blowup and r_max == r_max and du == du):
             return DIVERGED, steps
@@ -395,54 +458,28 @@ def integrate(lam, u, G, uhat, A, b, lb, ub, settings, res):
         if steps >= settings.max_steps:
             return MAX_STEPS, steps
         if scheme == EULER:
-            # lam += dt M^-1 r, with M's Cholesky factor in Mf.
-            _chol_subst(Mf, r, d, m)
+            # lam += dt M^-1 r, with M's Cholesky factor at Mf.
+            _chol_subst(x, L.Mf, L.r, L.d, m)
             for k in range(m):
-                lam[k] += dt * d[k]
-            dval = _output(lam, u, free, r, G, w, uhat, A, b, lb, ub, n, m)
+                x[L.lam + k] += dt * x[L.d + k]
+            dval = _output(q, x, L, L.lam, L.u, L.free, L.r)
             steps += 1
-            res[R_TIME] += dt
+            x[R_TIME] += dt
             continue
-        h, steps, dval2 = _implicit_step(
-            lam,
-            h,
-            steps,
-            M,
-            SF,
-            K,
-            r,
-            rhs,
-            d,
-            lam2,
-            u2,
-            free2,
-            r2,
-            G,
-            w,
-            uhat,
-            A,
-            b,
-            lb,
-            ub,
-            dval,
-            settings,
-            res,
-            n,
-            m,
-        )
+        h, steps, dval2 = _implicit_step(q, x, L, h, steps, dval, settings)
         for k in range(m):
-            lam[k] = lam2[k]
-            r[k] = r2[k]
+            x[L.lam + k] = x[L.lam2 + k]
+            x[L.r + k] = x[L.r2 + k]
         for i in range(n):
-            u[i] = u2[i]
-            free[i] = free2[i]
+            x[L.u + i] = x[L.u2 + i]
+            x[L.free + i] = x[L.free2 + i]
         dval = dval2
-        res[R_TIME] += h
+        x[R_TIME] += h
         if scheme == ADAPTIVE:
             h = min(h * settings.grow, settings.dt_max)
 
 
-#: where each ``Settings`` field sits in the array ``integrate_packed`` takes (``pack``)
+#: where each ``Settings`` field sits in a packed settings array (``pack``)
 FIELD = field_index(Settings)
 
 
@@ -466,8 +503,36 @@ def settings_of(packed, dt, prime):  # pragma: no cover - compiled
     )
 
 
+#: the single-solve state array ``solve_packed`` works in: the packed settings (``pack``,
+#: positions ``FIELD``), then the slots below, then the problem's state row (``Layout``)
+S_N = len(FIELD)  # n, written when the state is made for a shape
+S_M = S_N + 1  # m
+S_COLD = S_M + 1  # 1.0: start from lam = 0 (the kernel zeroes lam), 0.0: from lam as held
+S_X = S_COLD + 1  # the state row x: residual slots R_*, lam, u, scratch (``layout``)
+
+
+def state_size(n: int, m: int) -> int:
+    """Length of ``solve_packed``'s state array for n variables and m rows."""
+    return S_X + int(layout(n, m).size)
+
+
 @njit(cache=True)
-def integrate_packed(lam, u, G, uhat, A, b, lb, ub, packed, res):  # pragma: no cover
-    """``integrate`` with its settings packed by ``pack`` (``solvers/networks/packing.py``)."""
-    s = settings_of(packed, packed[1], packed[11] != 0.0)
-    return integrate(lam, u, G, uhat, A, b, lb, ub, s, res)
+def solve_packed(q, state):  # pragma: no cover - compiled
+    """``integrate`` on one problem given as ``StepQP.packed`` with everything the network
+    keeps in one array ``state`` (layout above, length ``state_size(n, m)``, n and m in
+    its slots S_N, S_M): one Python-to-numba call unboxes two arrays, where separate
+    fields would be eleven and a settings record (each read-only array handed to numba
+    costs ~0.2 us of dispatch, the record ~2 us). The caller writes the per-step fields
+    (dt, prime, S_COLD) in place and reads lam, u and the residual slots from views of
+    ``state``. Returns ``integrate``'s (outcome, steps), or (BAD_SHAPE, 0) if ``q`` does
+    not have the length of a problem of the state's shape."""
+    n = int(state[S_N])
+    m = int(state[S_M])
+    L = layout(n, m)
+    if q.shape[0] != 4 * n + m + m * n or state.shape[0] < S_X + L.size:
+        return BAD_SHAPE, 0
+    x = state[S_X:]
+    if state[S_COLD] != 0.0:
+        for k in range(m):
+            x[L.lam + k] = 0.0
+    return integrate(q, x, L, settings_of(state, state[1], state[11] != 0.0))
