@@ -123,8 +123,9 @@ class Layout(NamedTuple):
     r, r2, d, rhs, lam2 : int
         Residuals ``A u - b`` of the current and the trial state, a step, a right-hand
         side and a trial state (m each).
-    M, Mf, K, SF : int
-        The metric ``M``, its Cholesky factor, a scratch matrix and ``S_F`` (m x m each).
+    M, Mf, K, SF, Kp : int
+        The metric ``M``, its Cholesky factor, a scratch matrix, ``S_F`` and the Cholesky
+        factor of ``S_F + delta_rel M`` (m x m each).
     size : int
         The row's length (the ``N_RES`` residual slots ``R_*`` first).
     """
@@ -146,6 +147,7 @@ class Layout(NamedTuple):
     Mf: int
     K: int
     SF: int
+    Kp: int
     size: int
 
 
@@ -180,6 +182,7 @@ def layout(n, m):  # pragma: no cover - compiled
         o_M + 2 * mm,
         o_M + 3 * mm,
         o_M + 4 * mm,
+        o_M + 5 * mm,
     )
 
 
@@ -284,7 +287,8 @@ def _prime(q, x, L):  # pragma: no cover - compiled
     """Warm start from the previous output held at x[L.u]: the multipliers that make the
     output layer reproduce it on its free variables (weighted least squares, regularised
     towards the previous lam), written into x[L.lam] if the Lyapunov function agrees.
-    Uses free, r, K, rhs, lam2, free2, u2 as scratch."""
+    Uses free, r, K, rhs, lam2, free2, u2 as scratch. Returns (fresh, dval): fresh when
+    u, free and r hold the output layer at the final lam, whose dual value is dval."""
     n, m = L.n, L.m
     oA = 4 * n + m
     for i in range(n):
@@ -296,14 +300,15 @@ def _prime(q, x, L):  # pragma: no cover - compiled
         for i in range(n):
             if x[L.free2 + i] != 0.0:
                 s += x[L.w + i] * q[oA + k * n + i] * (q[n + i] - x[L.u2 + i])
-        for j in range(m):
+        x[L.rhs + k] = s
+        for j in range(k + 1):
             t = 0.0
             for i in range(n):
                 if x[L.free2 + i] != 0.0:
                     wi = x[L.w + i]
                     t += wi * wi * q[oA + k * n + i] * q[oA + j * n + i]
             x[L.K + k * m + j] = t
-        x[L.rhs + k] = s
+            x[L.K + j * m + k] = t
     reg = 0.0
     for k in range(m):
         reg += x[L.K + k * m + k]
@@ -311,12 +316,15 @@ def _prime(q, x, L):  # pragma: no cover - compiled
     for k in range(m):
         x[L.K + k * m + k] += reg
         x[L.rhs + k] += reg * x[L.lam + k]
-    if _chol_solve(x, L.K, L.rhs, L.lam2, m):
-        d_old = _output(q, x, L, L.lam, L.u, L.free, L.r)
-        d_new = _output(q, x, L, L.lam2, L.u, L.free, L.r)
-        if d_new > d_old:
-            for k in range(m):
-                x[L.lam + k] = x[L.lam2 + k]
+    if not _chol_solve(x, L.K, L.rhs, L.lam2, m):
+        return False, 0.0
+    d_old = _output(q, x, L, L.lam, L.u, L.free, L.r)
+    d_new = _output(q, x, L, L.lam2, L.u, L.free, L.r)
+    if d_new > d_old:
+        for k in range(m):
+            x[L.lam + k] = x[L.lam2 + k]
+        return True, d_new  # the last output computed is the one at the new lam
+    return False, 0.0
 
 
 @njit(cache=True)
@@ -335,14 +343,36 @@ def _free_metric(q, x, L):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _predicted_du(q, x, L, delta_rel):  # pragma: no cover - compiled
+def _factor_pdu(x, L, delta_rel):  # pragma: no cover - compiled
+    """The Cholesky factor of ``S_F + delta_rel M`` into x[L.Kp]; False if that matrix is
+    not numerically positive definite."""
+    m = L.m
+    for k in range(m * m):
+        x[L.Kp + k] = x[L.SF + k] + delta_rel * x[L.M + k]
+    for j in range(m):
+        s = x[L.Kp + j * m + j]
+        for k in range(j):
+            s -= x[L.Kp + j * m + k] * x[L.Kp + j * m + k]
+        if not s > 0.0:
+            return False
+        dj = np.sqrt(s)
+        x[L.Kp + j * m + j] = dj
+        for i in range(j + 1, m):
+            t = x[L.Kp + i * m + j]
+            for k in range(j):
+                t -= x[L.Kp + i * m + k] * x[L.Kp + j * m + k]
+            x[L.Kp + i * m + j] = t / dj
+    return True
+
+
+@njit(cache=True)
+def _predicted_du(q, x, L):  # pragma: no cover - compiled
     """The network's predicted distance to equilibrium in u:
-    ``max |W_F A_F^T (S_F + delta_rel M)^-1 r|`` (K and d scratch; NaN-propagating)."""
+    ``max |W_F A_F^T (S_F + delta_rel M)^-1 r|``, with that matrix's factor at x[L.Kp]
+    (``_factor_pdu``; d scratch; NaN-propagating)."""
     n, m = L.n, L.m
     oA = 4 * n + m
-    for k in range(m * m):
-        x[L.K + k] = x[L.SF + k] + delta_rel * x[L.M + k]
-    _chol_solve(x, L.K, L.r, L.d, m)
+    _chol_subst(x, L.Kp, L.r, L.d, m)
     du = 0.0
     for i in range(n):
         if x[L.free + i] != 0.0:
@@ -431,10 +461,15 @@ def integrate(q, x, L, settings):  # pragma: no cover - compiled
     if not _chol_solve(x, L.Mf, L.rhs, L.d, m):  # factor M once, for the explicit scheme
         return DIVERGED, 0
     h = dt
+    fresh, dval = False, 0.0
     if settings.prime and m > 0:
-        _prime(q, x, L)
-    dval = _output(q, x, L, L.lam, L.u, L.free, L.r)
+        fresh, dval = _prime(q, x, L)
+    if not fresh:
+        dval = _output(q, x, L, L.lam, L.u, L.free, L.r)
     steps = 0
+    # S_F and the factor of S_F + delta_rel M depend on the free set alone (M is fixed):
+    # made again only after a step that changed it
+    sf_ok = False
     while True:
         big = 0.0
         for k in range(m):
@@ -444,8 +479,11 @@ def integrate(q, x, L, settings):  # pragma: no cover - compiled
         for k in range(m):
             if not abs(x[L.r + k]) <= r_max:  # NaN-propagating max
                 r_max = abs(x[L.r + k])
-        _free_metric(q, x, L)
-        du = _predicted_du(q, x, L, settings.delta_rel)
+        if not sf_ok:
+            _free_metric(q, x, L)
+            sf_ok = _factor_pdu(x, L, settings.delta_rel)
+        # no factor (S_F + delta_rel M not positive definite): no prediction, diverged
+        du = _predicted_du(q, x, L) if sf_ok else np.nan
         x[R_PRIMAL] = r_max
         x[R_PREDICTED] = du
         x[R_LAM] = big
@@ -465,6 +503,7 @@ def integrate(q, x, L, settings):  # pragma: no cover - compiled
             dval = _output(q, x, L, L.lam, L.u, L.free, L.r)
             steps += 1
             x[R_TIME] += dt
+            sf_ok = False
             continue
         h, steps, dval2 = _implicit_step(q, x, L, h, steps, dval, settings)
         for k in range(m):
@@ -472,7 +511,9 @@ def integrate(q, x, L, settings):  # pragma: no cover - compiled
             x[L.r + k] = x[L.r2 + k]
         for i in range(n):
             x[L.u + i] = x[L.u2 + i]
-            x[L.free + i] = x[L.free2 + i]
+            if x[L.free + i] != x[L.free2 + i]:
+                x[L.free + i] = x[L.free2 + i]
+                sf_ok = False
         dval = dval2
         x[R_TIME] += h
         if scheme == ADAPTIVE:
