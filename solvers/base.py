@@ -212,7 +212,7 @@ class Solver(ABC):
         if sol.status is Status.OPTIMAL and sol.u is not None:
             tol = self.tolerance
             if claim is None:
-                claim = claim_residuals(qp.G, qp.uhat, qp.A, qp.b, qp.lb, qp.ub, sol.u, tol)
+                claim = claim_residuals(qp.packed, sol.u, tol)
             eq, bound, stat, stat_tol = claim
             rows = 0.0
             if qp.has_inequalities:

@@ -5,7 +5,10 @@ The same quantities as ``solvers.kkt.residuals`` (max |A u - b|, the bound viola
 the stationarity residual with the multipliers estimated from ``u`` by least squares on
 the rows of the variables off their bounds), computed by one numba kernel: the check runs
 after every solve, and numpy's per-call costs (about 80 us for the paper's n = 3) would
-have dwarfed the fastest solvers' 2-40 us.
+have dwarfed the fastest solvers' 2-40 us. The kernel takes the problem as ``StepQP.packed``
+(one argument; A read as q[4n + m + k n + i]) and works in one scratch array, with no
+array made or sliced on its usual path (numba's allocations and reference counting were
+most of its time, and contend across the threads of a batch).
 """
 
 from __future__ import annotations
@@ -15,119 +18,153 @@ from numba import njit
 
 
 @njit(cache=True)
-def _least_squares(M: np.ndarray, rhs: np.ndarray) -> np.ndarray:  # pragma: no cover
-    """argmin |M x - rhs| for M of shape (k, m): Cholesky of the normal equations when
-    they are well conditioned (the usual case, m = 2: no LAPACK call), else LAPACK's
-    SVD-based lstsq (rank-deficient rows, e.g. a duplicated equality)."""
-    m = M.shape[1]
-    N = M.T @ M
-    y = M.T @ rhs
-    L = np.zeros((m, m))
+def claim_work_size(n: int, m: int) -> int:
+    """Length of the scratch array ``claim_residuals_into`` needs (n variables, m rows)."""
+    return 3 * n + m * m + 4 * m
+
+
+@njit(cache=True)
+def _multipliers(q, n, m, nfree, w, o_grad, o_state, o_N, o_y, o_z, o_x):  # pragma: no cover
+    """The least-squares multipliers argmin |A_R^T lam + grad_R| over the rows R of the
+    free variables (all of them when none is free; grad and the bound states read from
+    w at o_grad, o_state) into w[o_x:o_x + m]: Cholesky of the
+    normal equations when they are well conditioned (the usual case: no LAPACK call),
+    else LAPACK's SVD-based lstsq (rank-deficient rows, e.g. a duplicated equality)."""
+    oA = 4 * n + m
+    for i in range(m):
+        yi = 0.0
+        for j in range(n):
+            if nfree == 0 or w[o_state + j] == 0.0:
+                yi -= q[oA + i * n + j] * w[o_grad + j]
+        w[o_y + i] = yi
+        for k in range(i + 1):
+            t = 0.0
+            for j in range(n):
+                if nfree == 0 or w[o_state + j] == 0.0:
+                    t += q[oA + i * n + j] * q[oA + k * n + j]
+            w[o_N + i * m + k] = t
     scale = 0.0
     for i in range(m):
-        scale = max(scale, N[i, i])
+        scale = max(scale, w[o_N + i * m + i])
     ok = scale > 0.0
+    # lower Cholesky factor in place of the lower triangle of N
     for i in range(m):
         if not ok:
             break
         for j in range(i + 1):
-            acc = N[i, j]
+            acc = w[o_N + i * m + j]
             for k in range(j):
-                acc -= L[i, k] * L[j, k]
+                acc -= w[o_N + i * m + k] * w[o_N + j * m + k]
             if i == j:
                 if acc <= 1e-10 * scale:  # near-singular: leave it to the SVD
                     ok = False
                     break
-                L[i, i] = np.sqrt(acc)
+                w[o_N + i * m + i] = np.sqrt(acc)
             else:
-                L[i, j] = acc / L[j, j]
-    if not ok:
-        return np.linalg.lstsq(M, rhs)[0]
-    z = np.empty(m)
+                w[o_N + i * m + j] = acc / w[o_N + j * m + j]
+    if ok:
+        for i in range(m):
+            acc = w[o_y + i]
+            for k in range(i):
+                acc -= w[o_N + i * m + k] * w[o_z + k]
+            w[o_z + i] = acc / w[o_N + i * m + i]
+        for i in range(m - 1, -1, -1):
+            acc = w[o_z + i]
+            for k in range(i + 1, m):
+                acc -= w[o_N + k * m + i] * w[o_x + k]
+            w[o_x + i] = acc / w[o_N + i * m + i]
+        return
+    rows = nfree if nfree > 0 else n
+    M = np.empty((rows, m))  # the rare rank-deficient case: arrays for LAPACK
+    rhs = np.empty(rows)
+    r = 0
+    for j in range(n):
+        if nfree == 0 or w[o_state + j] == 0.0:
+            for i in range(m):
+                M[r, i] = q[oA + i * n + j]
+            rhs[r] = -w[o_grad + j]
+            r += 1
+    sol = np.linalg.lstsq(M, rhs)[0]
     for i in range(m):
-        acc = y[i]
-        for k in range(i):
-            acc -= L[i, k] * z[k]
-        z[i] = acc / L[i, i]
-    x = np.empty(m)
-    for i in range(m - 1, -1, -1):
-        acc = z[i]
-        for k in range(i + 1, m):
-            acc -= L[k, i] * x[k]
-        x[i] = acc / L[i, i]
-    return x
+        w[o_x + i] = sol[i]
 
 
 @njit(cache=True)
-def claim_residuals(
-    G: np.ndarray,
-    uhat: np.ndarray,
-    A: np.ndarray,
-    b: np.ndarray,
-    lb: np.ndarray,
-    ub: np.ndarray,
-    u: np.ndarray,
-    tol: float,
-) -> tuple[float, float, float, float]:  # pragma: no cover - compiled
-    """(equality, bound, stationarity, stationarity tolerance) of ``u``.
-
-    Shapes: G, uhat, lb, ub, u (n,); A (m, n); b (m,). A bound within ``tol`` of ``u``
-    counts as active; a zero-width bound accepts a multiplier of either sign. The
-    stationarity tolerance is ``tol * max(1, 2 max G)`` (the gradient an error of ``tol``
-    in u makes) plus ``16 eps max |2 G (u - uhat)|``, the rounding floor of the gradient
-    itself (about 1e-5 when |uhat| ~ 1e10).
-    """
+def claim_residuals_into(q, u, tol, w):  # pragma: no cover - compiled
+    """``claim_residuals`` with its scratch ``w`` given (length at least
+    ``claim_work_size(n, m)``; a batch gives each problem a row of one array)."""
     n = u.shape[0]
-    m = b.shape[0]
+    m = (q.shape[0] - 4 * n) // (n + 1)
+    oA = 4 * n + m
+    o_grad, o_state, o_r = 0, n, 2 * n
+    o_N = 3 * n
+    o_y = o_N + m * m
+    o_z, o_x = o_y + m, o_y + 2 * m
     eq = 0.0
     for i in range(m):
-        r = -b[i]
+        r = -q[4 * n + i]
         for j in range(n):
-            r += A[i, j] * u[j]
+            r += q[oA + i * n + j] * u[j]
         eq = max(eq, abs(r))
+    # w[o_state + j]: 0 free, 1 at lb, 2 at ub, 3 both
     bound = 0.0
-    grad = np.empty(n)
     gmax = 0.0
     Gmax = 0.0
     nfree = 0
-    state = np.zeros(n, dtype=np.int8)  # 0 free, 1 at lb, 2 at ub, 3 both
     for j in range(n):
-        bound = max(bound, lb[j] - u[j], u[j] - ub[j])
-        grad[j] = 2.0 * G[j] * (u[j] - uhat[j])
-        gmax = max(gmax, abs(grad[j]))
-        Gmax = max(Gmax, G[j])
-        lo = u[j] <= lb[j] + tol
-        hi = u[j] >= ub[j] - tol
-        state[j] = (1 if lo else 0) + (2 if hi else 0)
-        if state[j] == 0:
+        lbj, ubj = q[2 * n + j], q[3 * n + j]
+        bound = max(bound, lbj - u[j], u[j] - ubj)
+        g = 2.0 * q[j] * (u[j] - q[n + j])
+        w[o_grad + j] = g
+        gmax = max(gmax, abs(g))
+        Gmax = max(Gmax, q[j])
+        lo = u[j] <= lbj + tol
+        hi = u[j] >= ubj - tol
+        w[o_state + j] = (1.0 if lo else 0.0) + (2.0 if hi else 0.0)
+        if w[o_state + j] == 0.0:
             nfree += 1
-    r = grad.copy()
+    for j in range(n):
+        w[o_r + j] = w[o_grad + j]
     if m > 0:
-        rows = nfree if nfree > 0 else n
-        M = np.empty((rows, m))
-        rhs = np.empty(rows)
-        k = 0
-        for j in range(n):
-            if nfree == 0 or state[j] == 0:
-                for i in range(m):
-                    M[k, i] = A[i, j]
-                rhs[k] = -grad[j]
-                k += 1
-        lam = _least_squares(M, rhs)
+        _multipliers(q, n, m, nfree, w, o_grad, o_state, o_N, o_y, o_z, o_x)
         for j in range(n):
             for i in range(m):
-                r[j] += A[i, j] * lam[i]
+                w[o_r + j] += q[oA + i * n + j] * w[o_x + i]
     stat = 0.0
     for j in range(n):
-        s = state[j]
-        if s == 0:
-            v = abs(r[j])
-        elif s == 1:
-            v = max(-r[j], 0.0)  # r >= 0 needed at a lower bound
-        elif s == 2:
-            v = max(r[j], 0.0)  # r <= 0 needed at an upper bound
+        sj = w[o_state + j]
+        rj = w[o_r + j]
+        if sj == 0.0:
+            v = abs(rj)
+        elif sj == 1.0:
+            v = max(-rj, 0.0)  # r >= 0 needed at a lower bound
+        elif sj == 2.0:
+            v = max(rj, 0.0)  # r <= 0 needed at an upper bound
         else:
             v = 0.0
         stat = max(stat, v)
     eps = 2.220446049250313e-16
     return eq, bound, stat, tol * max(1.0, 2.0 * Gmax) + 16.0 * eps * gmax
+
+
+@njit(cache=True)
+def claim_residuals(q, u, tol):  # pragma: no cover - compiled
+    """(equality, bound, stationarity, stationarity tolerance) of ``u``.
+
+    Parameters
+    ----------
+    q : float64 array
+        The problem as ``StepQP.packed`` (G, uhat, lb, ub (n each), b (m), A (m x n)).
+    u : float64 array (n,)
+        The answer checked (dimensionless).
+    tol : float
+        The profile's tolerance.
+
+    A bound within ``tol`` of ``u`` counts as active; a zero-width bound accepts a
+    multiplier of either sign. The stationarity tolerance is ``tol * max(1, 2 max G)``
+    (the gradient an error of ``tol`` in u makes) plus ``16 eps max |2 G (u - uhat)|``,
+    the rounding floor of the gradient itself (about 1e-5 when |uhat| ~ 1e10).
+    """
+    n = u.shape[0]
+    m = (q.shape[0] - 4 * n) // (n + 1)
+    return claim_residuals_into(q, u, tol, np.empty(claim_work_size(n, m)))

@@ -81,7 +81,7 @@ def profile(
             network,
             "claim check",
             _p50(
-                lambda q: claim_residuals(q.G, q.uhat, q.A, q.b, q.lb, q.ub, next(it), tol),
+                lambda q: claim_residuals(q.packed, next(it), tol),
                 qps,
                 repeats,
             ),

@@ -1,7 +1,7 @@
 """The projection network on a batch of same-shape problems: one compiled call, parallel
 across the problems (numba ``prange``), each problem integrated by the very kernel a single
 ``solve`` runs (``projection_kernel.integrate``) and its answer claim-checked by the very
-function ``Solver.solve`` uses (``solvers.claims.claim_residuals``), inside the same loop.
+function ``Solver.solve`` uses (``solvers.claims.claim_residuals_into``), inside the same loop.
 
 The problems arrive stacked (``stack``): K problems with n variables and m equality rows
 give one (K, packed_size(n, m)) array whose row k is problem k's ``StepQP.packed``.
@@ -18,7 +18,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-from ..claims import claim_residuals
+from ..claims import claim_residuals_into, claim_work_size
 from ..problem import StepQP
 from . import projection_kernel as K
 
@@ -63,7 +63,8 @@ def stack(qps: Sequence[StepQP]) -> Stacked:
 @njit(cache=True)
 def _one(k, lam, u, data, packed, dt0, prime, tol, res, claim, outcome, steps, X):
     """Problem k of ``integrate_batch`` (its parameters there; ``X`` (K, W) the problems'
-    state rows, W at least ``projection_kernel.layout(n, m).size``)."""  # pragma: no cover
+    state rows: ``projection_kernel.layout(n, m).size`` slots of the network, then
+    ``claims.claim_work_size(n, m)`` of the claim check's scratch)."""  # pragma: no cover
     n, m = u.shape[1], lam.shape[1]
     L = K.layout(n, m)  # here, not passed in: a parfor cannot take a NamedTuple through
     x = X[k]
@@ -82,17 +83,8 @@ def _one(k, lam, u, data, packed, dt0, prime, tol, res, claim, outcome, steps, X
     outcome[k] = o
     steps[k] = st
     if o == K.CONVERGED:
-        oA = 4 * n + m
-        e, bd, sr, stol = claim_residuals(
-            q[0:n],
-            q[n : 2 * n],
-            q[oA:].reshape((m, n)),
-            q[4 * n : oA],
-            q[2 * n : 3 * n],
-            q[3 * n : 4 * n],
-            u[k],
-            tol,
-        )
+        # the claim check's scratch: the state row's tail, past the network's own slots
+        e, bd, sr, stol = claim_residuals_into(q, u[k], tol, x[L.size :])
         claim[k, 0] = e
         claim[k, 1] = bd
         claim[k, 2] = sr
@@ -129,8 +121,9 @@ def integrate_batch(
     outcome, steps : int64 arrays (K,)
         Receive each problem's outcome code and evaluated steps.
     """
-    # the state rows: one allocation per batch
-    X = np.empty((data.shape[0], K.layout(u.shape[1], lam.shape[1]).size))
+    # the state rows (the network's slots, then the claim check's scratch): one allocation
+    n, m = u.shape[1], lam.shape[1]
+    X = np.empty((data.shape[0], K.layout(n, m).size + claim_work_size(n, m)))
     for k in prange(data.shape[0]):
         _one(k, lam, u, data, packed, dt0, prime, tol, res, claim, outcome, steps, X)
 
@@ -141,6 +134,7 @@ def integrate_batch_serial(
 ):  # pragma: no cover - compiled
     """``integrate_batch`` on the calling thread (small batches, where waking numba's
     threads costs more than it saves: milliseconds on a loaded machine)."""
-    X = np.empty((data.shape[0], K.layout(u.shape[1], lam.shape[1]).size))
+    n, m = u.shape[1], lam.shape[1]
+    X = np.empty((data.shape[0], K.layout(n, m).size + claim_work_size(n, m)))
     for k in range(data.shape[0]):
         _one(k, lam, u, data, packed, dt0, prime, tol, res, claim, outcome, steps, X)

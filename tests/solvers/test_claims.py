@@ -101,7 +101,7 @@ def test_the_compiled_check_agrees_with_the_kkt_residuals(seed, k, size):
     name, qp = HARD[k]
     rng = np.random.default_rng(seed)
     u = np.clip(_REF[name].u + size * rng.normal(size=qp.n), qp.lb - 1e-3, qp.ub + 1e-3)
-    eq, bound, stat, stat_tol = claim_residuals(qp.G, qp.uhat, qp.A, qp.b, qp.lb, qp.ub, u, 1e-6)
+    eq, bound, stat, stat_tol = claim_residuals(qp.packed, u, 1e-6)
     gmax = float(np.abs(2 * qp.G * (u - qp.uhat)).max())
     assert stat_tol == pytest.approx(1e-6 * max(1, 2 * qp.G.max()) + 16 * 2.2e-16 * gmax, rel=1e-2)
     r = residuals(qp, u, active_tol=1e-6)
