@@ -262,18 +262,26 @@ def _output(q, x, L, olam, ou, ofree, o_r):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _metric(q, x, L, delta_rel):  # pragma: no cover - compiled
-    """M = A W A^T + delta I into x[L.M], delta = delta_rel x its mean diagonal
-    (+ 1e-300)."""
+def _metrics(q, x, L, delta_rel):  # pragma: no cover - compiled
+    """In one pass over the variables: S_F = A_F W_F A_F^T into x[L.SF] (F the variables
+    flagged free) and M = A W A^T + delta I into x[L.M] as S_F plus the bound variables'
+    part, delta = delta_rel x M's mean diagonal (+ 1e-300)."""
     n, m = L.n, L.m
     oA = 4 * n + m
     for k in range(m):
         for j in range(k + 1):
-            s = 0.0
+            sf = 0.0
+            sb = 0.0
             for i in range(n):
-                s += q[oA + k * n + i] * x[L.w + i] * q[oA + j * n + i]
-            x[L.M + k * m + j] = s
-            x[L.M + j * m + k] = s
+                t = q[oA + k * n + i] * x[L.w + i] * q[oA + j * n + i]
+                if x[L.free + i] != 0.0:
+                    sf += t
+                else:
+                    sb += t
+            x[L.SF + k * m + j] = sf
+            x[L.SF + j * m + k] = sf
+            x[L.M + k * m + j] = sf + sb
+            x[L.M + j * m + k] = sf + sb
     tr = 0.0
     for k in range(m):
         tr += x[L.M + k * m + k]
@@ -451,25 +459,25 @@ def integrate(q, x, L, settings):  # pragma: no cover - compiled
     dt = settings.dt
     for i in range(n):
         x[L.w + i] = 0.5 / q[i]
-    for k in range(m):
-        x[L.rhs + k] = 0.0
-    _metric(q, x, L, settings.delta_rel)
-    for k in range(m * m):
-        x[L.Mf + k] = x[L.M + k]
-    x[R_TIME] = 0.0
-    x[R_REJECTED] = 0.0
-    if not _chol_solve(x, L.Mf, L.rhs, L.d, m):  # factor M once, for the explicit scheme
-        return DIVERGED, 0
-    h = dt
     fresh, dval = False, 0.0
     if settings.prime and m > 0:
         fresh, dval = _prime(q, x, L)
     if not fresh:
         dval = _output(q, x, L, L.lam, L.u, L.free, L.r)
+    _metrics(q, x, L, settings.delta_rel)  # M, and S_F of the free set just made
+    for k in range(m * m):
+        x[L.Mf + k] = x[L.M + k]
+    for k in range(m):
+        x[L.rhs + k] = 0.0
+    x[R_TIME] = 0.0
+    x[R_REJECTED] = 0.0
+    if not _chol_solve(x, L.Mf, L.rhs, L.d, m):  # factor M once, for the explicit scheme
+        return DIVERGED, 0
+    h = dt
     steps = 0
     # S_F and the factor of S_F + delta_rel M depend on the free set alone (M is fixed):
     # made again only after a step that changed it
-    sf_ok = False
+    sf_ok = _factor_pdu(x, L, settings.delta_rel)
     while True:
         big = 0.0
         for k in range(m):
