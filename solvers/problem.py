@@ -63,6 +63,11 @@ class StepQP:
     d: np.ndarray | None = None
     #: the fields of ``PACKED_ORDER`` in one read-only array (module docstring)
     packed: np.ndarray = field(init=False, repr=False)
+    #: number of variables (joints), of equality rows, of rows ``C u <= d`` (0 when C is
+    #: None): plain attributes, read by every adapter on every step
+    n: int = field(init=False, repr=False)
+    m: int = field(init=False, repr=False)
+    p: int = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         G = _as_vector("G", self.G, None)
@@ -97,6 +102,9 @@ class StepQP:
             raise ValueError("StepQP.lb/ub: a lower bound of +inf or upper bound of -inf is empty")
         self._store(n, A.shape[0], {"G": G, "uhat": uhat, "lb": lb, "ub": ub, "b": b, "A": A})
         self._check_inequalities(n)
+        object.__setattr__(self, "n", n)
+        object.__setattr__(self, "m", int(A.shape[0]))
+        object.__setattr__(self, "p", 0 if self.C is None else int(self.C.shape[0]))
 
     def _store(self, n: int, m: int, arrays: dict[str, np.ndarray]) -> None:
         """Copy the validated arrays into one read-only ``packed`` array and make the
@@ -141,21 +149,6 @@ class StepQP:
                 raise ValueError(f"StepQP.{name}: non-finite value {arr[idx]} at index {idx}")
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
-
-    @property
-    def n(self) -> int:
-        """Number of variables (joints)."""
-        return int(self.G.shape[0])
-
-    @property
-    def m(self) -> int:
-        """Number of equality rows."""
-        return int(self.A.shape[0])
-
-    @property
-    def p(self) -> int:
-        """Number of general inequality rows ``C u <= d`` (0 when C is None)."""
-        return 0 if self.C is None else int(self.C.shape[0])
 
     @property
     def has_inequalities(self) -> bool:

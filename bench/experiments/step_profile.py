@@ -4,7 +4,8 @@
 (the reference's closed loop), the median over steps (best of ``--repeats`` passes) of:
 
 - ``dispatch``: a compiled function that does nothing, called with the projection kernel's
-  ten array arguments (numba's unboxing of the arguments, the floor of any kernel call);
+  two array arguments (``StepQP.packed`` and the state array: numba's unboxing of the
+  arguments, the floor of any kernel call);
 - ``solve_time``: the network's own ``Solution.solve_time`` (the kernel call: dispatch,
   set-up of the per-problem metric, the network's steps);
 - ``adapter``: the adapter's ``_solve`` (the kernel call and the Python around it: warm
@@ -36,7 +37,7 @@ from solvers.solution import Status
 
 
 @njit(cache=True)
-def _nothing(a, b, c, d, e, f, g, h, i, j):  # pragma: no cover - compiled
+def _nothing(q, state):  # pragma: no cover - compiled
     return 0, 0
 
 
@@ -60,15 +61,13 @@ def profile(
     net = solvers.make(network, profile_name)
     for qp in qps:
         net.solve(qp)  # compile, warm up
-    lam, u, res, pk = np.zeros(qps[0].m), np.empty(qps[0].n), np.zeros(8), np.zeros(12)
-    _nothing(lam, u, *(qps[0].G, qps[0].uhat, qps[0].A, qps[0].b, qps[0].lb, qps[0].ub), pk, res)
+    state = np.zeros(64)  # the state array's type (its length does not matter to dispatch)
+    _nothing(qps[0].packed, state)
     rows = [
         (
             network,
             "dispatch",
-            _p50(
-                lambda q: _nothing(lam, u, q.G, q.uhat, q.A, q.b, q.lb, q.ub, pk, res), qps, repeats
-            ),
+            _p50(lambda q: _nothing(q.packed, state), qps, repeats),
         )
     ]
     net.reset()
