@@ -95,6 +95,13 @@ class ProjectionNetwork(NetworkSolver):
         "shrink": Setting(
             0.25, in_open_interval(0.0, 1.0), "adaptive: step multiplier after a rejected step"
         ),
+        "line_search": Setting(
+            True,
+            boolean,
+            "adaptive: cut a step that lowers the Lyapunov function back to the maximum "
+            "along it (exact: the dual is piecewise quadratic along a line) instead of "
+            "retrying it with a smaller dt",
+        ),
         "max_steps": Setting(500, positive_int, "cap on evaluated steps (rejected ones included)"),
         "warm_prime": Setting(
             True, boolean, "warm start: re-fit the multipliers to the previous output (see kernel)"
@@ -160,6 +167,7 @@ class ProjectionNetwork(NetworkSolver):
                     tol_u=self.tol,
                     blowup=c["blowup"],
                     prime=False,
+                    line_search=c["line_search"],
                 )
             )
             self._packed_version = c.version
@@ -190,6 +198,7 @@ class ProjectionNetwork(NetworkSolver):
             tol_u=1e-9,
             blowup=1e12,
             prime=True,
+            line_search=True,
         )
         state = np.zeros(K.state_size(qp.n, qp.m))
         state[: len(K.FIELD)] = pack(settings)
@@ -352,6 +361,7 @@ class ProjectionNetwork(NetworkSolver):
             "network_time": r[K.R_TIME],
             "residual": {"primal": r[K.R_PRIMAL], "predicted_du": r[K.R_PREDICTED]},
             "rejected_steps": int(r[K.R_REJECTED]),
+            "cut_steps": int(r[K.R_CUTS]),
             "scheme": c["scheme"],
         }
         if self._first:

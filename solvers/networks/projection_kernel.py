@@ -60,7 +60,8 @@ R_LAM = 2  # max |lam|
 R_TIME = 3  # network time elapsed (sum of accepted dt)
 R_REJECTED = 4  # rejected adaptive steps
 R_LAST_DT = 5  # the step size the adaptive scheme would try next
-N_RES = 6
+R_CUTS = 6  # adaptive steps cut back by the line search (``line_search``)
+N_RES = 7
 
 
 class Settings(NamedTuple):
@@ -88,6 +89,9 @@ class Settings(NamedTuple):
         A multiplier magnitude beyond which the run counts as diverged.
     prime : bool
         Warm start: re-fit the multipliers to the previous output held in ``u``.
+    line_search : bool
+        ADAPTIVE: a step that lowers the Lyapunov function is cut back to the maximum of
+        d along it (``_line_search``) instead of being retried with a smaller dt.
     """
 
     scheme: int
@@ -102,6 +106,7 @@ class Settings(NamedTuple):
     tol_u: float
     blowup: float
     prime: bool
+    line_search: bool
 
 
 class Layout(NamedTuple):
@@ -126,6 +131,8 @@ class Layout(NamedTuple):
     M, Mf, K, SF, Kp : int
         The metric ``M``, its Cholesky factor, a scratch matrix, ``S_F`` and the Cholesky
         factor of ``S_F + delta_rel M`` (m x m each).
+    bp, bs : int
+        The line search's breakpoints and slope changes (2n each).
     size : int
         The row's length (the ``N_RES`` residual slots ``R_*`` first).
     """
@@ -148,6 +155,8 @@ class Layout(NamedTuple):
     K: int
     SF: int
     Kp: int
+    bp: int
+    bs: int
     size: int
 
 
@@ -183,6 +192,8 @@ def layout(n, m):  # pragma: no cover - compiled
         o_M + 3 * mm,
         o_M + 4 * mm,
         o_M + 5 * mm,
+        o_M + 5 * mm + 2 * n,
+        o_M + 5 * mm + 4 * n,
     )
 
 
@@ -393,10 +404,74 @@ def _predicted_du(q, x, L):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _line_search(q, x, L):  # pragma: no cover - compiled
+    """The step length a in (0, 1] that maximises the dual d(lam + a p) along the step
+    p = x[L.d] from the current state (u, r its output and residual).
+
+    Along the line the output is piecewise linear in a, so phi(a) = d(lam + a p) is
+    concave piecewise quadratic and phi'(a) = p.(A u(a) - b) is piecewise linear and
+    non-increasing: it falls with slope -w_i c_i^2 (c = A^T p) for every variable inside
+    its bounds, and each variable enters or leaves them at one breakpoint. The root of
+    phi' is found exactly by walking the sorted breakpoints (2n at most)."""
+    n, m = L.n, L.m
+    oA = 4 * n + m
+    g = 0.0  # phi'(0) = p . r
+    for k in range(m):
+        g += x[L.d + k] * x[L.r + k]
+    slope = 0.0
+    nb = 0
+    for i in range(n):
+        c = 0.0
+        v = 0.0
+        for k in range(m):
+            c += q[oA + k * n + i] * x[L.d + k]
+            v += q[oA + k * n + i] * x[L.lam + k]
+        wc = x[L.w + i] * c
+        if wc == 0.0:
+            continue
+        v = q[n + i] - x[L.w + i] * v  # the output before the clip, at a = 0
+        t1 = (q[2 * n + i] - v) / -wc  # where it reaches lb ...
+        t2 = (q[3 * n + i] - v) / -wc  # ... and ub (either may be infinite)
+        enter, leave = min(t1, t2), max(t1, t2)
+        ds = wc * c  # w_i c_i^2: the slope phi' loses while variable i is free
+        if enter <= 0.0 < leave:
+            slope -= ds
+        elif 0.0 < enter < 1.0:
+            x[L.bp + nb] = enter
+            x[L.bs + nb] = -ds
+            nb += 1
+        if max(enter, 0.0) < leave < 1.0:
+            x[L.bp + nb] = leave
+            x[L.bs + nb] = ds
+            nb += 1
+    for j in range(1, nb):  # insertion sort of the breakpoints (nb <= 2n, rare calls)
+        t, dsj = x[L.bp + j], x[L.bs + j]
+        i = j - 1
+        while i >= 0 and x[L.bp + i] > t:
+            x[L.bp + i + 1] = x[L.bp + i]
+            x[L.bs + i + 1] = x[L.bs + i]
+            i -= 1
+        x[L.bp + i + 1] = t
+        x[L.bs + i + 1] = dsj
+    a = 0.0
+    for j in range(nb):
+        t = x[L.bp + j]
+        g_t = g + slope * (t - a)
+        if g_t <= 0.0:
+            return a - g / slope if slope < 0.0 else a
+        a, g = t, g_t
+        slope += x[L.bs + j]
+    if slope < 0.0 and g + slope * (1.0 - a) <= 0.0:
+        return a - g / slope
+    return 1.0
+
+
+@njit(cache=True)
 def _implicit_step(q, x, L, h, steps, dval, settings):  # pragma: no cover - compiled
     """Linearly implicit Euler trial steps from lam (not changed) into lam2 / u2 / free2
     / r2, of size ``h``; under ADAPTIVE a step that lowers the Lyapunov function beyond
-    rounding is rejected (counted in the slot R_REJECTED) and retried with
+    rounding is cut back to the maximum along it (``line_search``; counted in R_CUTS)
+    or, failing that or without it, rejected (counted in R_REJECTED) and retried with
     ``h * shrink`` (never below ``dt_min``). Returns (h, steps, dual value) of the step
     taken."""
     m = L.m
@@ -415,6 +490,14 @@ def _implicit_step(q, x, L, h, steps, dval, settings):  # pragma: no cover - com
         # Accept unless the Lyapunov function fell by more than rounding.
         if dval2 >= dval - 1e-13 * (1.0 + abs(dval)):
             break
+        if settings.line_search:
+            a = _line_search(q, x, L)
+            for k in range(m):
+                x[L.lam2 + k] = x[L.lam + k] + a * x[L.d + k]
+            dval3 = _output(q, x, L, L.lam2, L.u2, L.free2, L.r2)
+            if a > 0.0 and dval3 >= dval - 1e-13 * (1.0 + abs(dval)):
+                x[R_CUTS] += 1.0
+                return h, steps, dval3  # the cut step, at the same h
         x[R_REJECTED] += 1.0
         h = max(h * settings.shrink, settings.dt_min)
         if steps >= settings.max_steps:
@@ -471,6 +554,7 @@ def integrate(q, x, L, settings):  # pragma: no cover - compiled
         x[L.rhs + k] = 0.0
     x[R_TIME] = 0.0
     x[R_REJECTED] = 0.0
+    x[R_CUTS] = 0.0
     if not _chol_solve(x, L.Mf, L.rhs, L.d, m):  # factor M once, for the explicit scheme
         return DIVERGED, 0
     h = dt
@@ -549,6 +633,7 @@ def settings_of(packed, dt, prime):  # pragma: no cover - compiled
         packed[9],
         packed[10],
         prime,
+        packed[12] != 0.0,
     )
 
 

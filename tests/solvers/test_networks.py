@@ -134,7 +134,9 @@ def test_explicit_euler_projection_step_must_be_stable() -> None:
 
 @pytest.mark.parametrize("name", NETWORKS)
 def test_iteration_cap_is_max_iter_without_a_vector(name: str) -> None:
-    qp = HAND["upper_bound"]()[0]
+    # a problem no network settles in two steps (the projection network's line search
+    # solves upper_bound in one)
+    qp = HAND["lower_bound"]()[0]
     sol = solvers.make(name, max_steps=2).solve(qp)
     assert sol.status is Status.MAX_ITER and sol.u is None
     assert sol.iterations == 2 and "residual" in sol.info
@@ -158,12 +160,12 @@ def test_divergence_is_an_error_without_a_vector(name: str, settings: dict) -> N
 
 @pytest.mark.parametrize("name", NETWORKS)
 def test_a_failed_run_is_not_used_as_warm_start(name: str) -> None:
-    qp = HAND["upper_bound"]()[0]
+    qp = HAND["lower_bound"]()[0]
     s = solvers.make(name, max_steps=2)
     assert not s.solve(qp).ok
     s.cfg["max_steps"] = 1_000_000
     sol = s.solve(qp)
-    assert sol.ok and np.max(np.abs(sol.u - HAND["upper_bound"]()[1])) <= 1e-6
+    assert sol.ok and np.max(np.abs(sol.u - HAND["lower_bound"]()[1])) <= 1e-6
     if name != "projection-network":
         assert sol.info["warm"] is False
 
