@@ -404,7 +404,7 @@ def _predicted_du(q, x, L):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _line_search(q, x, L):  # pragma: no cover - compiled
+def line_search(q, x, L):  # pragma: no cover - compiled
     """The step length a in (0, 1] that maximises the dual d(lam + a p) along the step
     p = x[L.d] from the current state (u, r its output and residual).
 
@@ -491,7 +491,7 @@ def _implicit_step(q, x, L, h, steps, dval, settings):  # pragma: no cover - com
         if dval2 >= dval - 1e-13 * (1.0 + abs(dval)):
             break
         if settings.line_search:
-            a = _line_search(q, x, L)
+            a = line_search(q, x, L)
             for k in range(m):
                 x[L.lam2 + k] = x[L.lam + k] + a * x[L.d + k]
             dval3 = _output(q, x, L, L.lam2, L.u2, L.free2, L.r2)
