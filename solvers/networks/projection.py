@@ -9,11 +9,14 @@ with ``W = diag(1/2G)``, and
 
 Equations, schemes and the stability argument: ``solvers.networks.projection_kernel``. By default
 it is integrated by pseudo-transient continuation (linearly implicit Euler with a growing
-dt; a step that lowers the network's Lyapunov function is rejected and retried smaller),
-so it reaches the equilibrium in a handful of steps; ``scheme="euler"`` integrates the same
+dt; a step that lowers the network's Lyapunov function is cut back to the maximum along it
+by an exact line search, or failing that retried smaller), so it reaches the equilibrium
+in a handful of steps; ``scheme="euler"`` integrates the same
 network by explicit Euler at a fixed dt. Warm start (default): the previous step's
 multipliers, re-fitted to its output, and the step size reached. docs/NETWORKS.md has the
-measurements.
+measurements. A solve is one compiled call on ``StepQP.packed`` and one state array the
+adapter keeps (``projection_kernel.solve_packed``); ``solve_time`` times that call alone,
+as CasADi's adapters time their ``evaluate()``.
 
 With rows ``C u <= d`` (``qp.has_inequalities``) the network gains one multiplier neuron
 per row, kept >= 0 by a projection: the primal-dual projection network of

@@ -26,7 +26,11 @@ Schemes (``scheme`` codes below):
   function d (beyond rounding) is rejected and retried with ``dt * shrink``, never below
   ``dt_min`` (< 2, where the step provably raises d). ``dt_max`` caps dt. As dt grows the
   step tends to the semismooth Newton step on the dual; the Lyapunov check is what keeps
-  the large steps from cycling between active sets.
+  the large steps from cycling between active sets. With ``line_search`` (the adapter's
+  default) a step that lowers d is first cut back to the maximum of d along it
+  (``line_search``: exact, d being piecewise quadratic along a line) and taken at the
+  same dt; only if that fails is it retried smaller. Without the cut, a warm step that
+  resumed at dt ~ 1e9 where the free set changed was retried 9-18 times, down to dt ~ 1.
 
 Warm start (``prime``): ``u`` holds the previous step's output on entry; the multipliers
 are re-fitted so that the output layer reproduces it on its free variables, because the
