@@ -32,10 +32,14 @@ Schemes (``scheme`` codes below):
   same dt; only if that fails is it retried smaller. Without the cut, a warm step that
   resumed at dt ~ 1e9 where the free set changed was retried 9-18 times, down to dt ~ 1.
 
-Warm start (``prime``): ``u`` holds the previous step's output on entry; the multipliers
-are re-fitted so that the output layer reproduces it on its free variables, because the
-output is very sensitive to lam where 1/2G is large, so the previous lam alone can land
-the output on the far side of the box after a small change in the data.
+Warm start (``prime``): ``u`` holds the previous step's output on entry; where the previous
+multipliers' output frees other variables than it did, the multipliers are re-fitted so
+that the output layer reproduces it on its free variables, because the output is very
+sensitive to lam where 1/2G is large, so the previous lam alone can land the output on the
+far side of the box after a small change in the data. Where it frees the same ones (most
+steps), the previous multipliers are kept as they are: the re-fit would cost an m x m
+least-squares system for the same evaluated steps (case_i, case_ii, panda_line,
+panda_line_pose, pa10_line: mean steps 1.05 / 1.31 / 1.07 / 1.24 / 1.44 either way).
 """
 
 from __future__ import annotations
@@ -307,17 +311,27 @@ def _metrics(q, x, L, delta_rel):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _prime(q, x, L):  # pragma: no cover - compiled
-    """Warm start from the previous output held at x[L.u]: the multipliers that make the
-    output layer reproduce it on its free variables (weighted least squares, regularised
-    towards the previous lam), written into x[L.lam] if the Lyapunov function agrees.
-    Uses free, r, K, rhs, lam2, free2, u2 as scratch. Returns (fresh, dval): fresh when
-    u, free and r hold the output layer at the final lam, whose dual value is dval."""
+    """Warm start from the previous output held at x[L.u]. The output layer at the held
+    multipliers is computed first; if it frees the same variables as the previous output
+    did, they are kept. Otherwise the multipliers are re-fitted so that the output layer
+    reproduces the previous output on its free variables (weighted least squares,
+    regularised towards the held lam), and taken if the Lyapunov function agrees. Uses
+    free, r, K, rhs, lam2, free2, u2 as scratch. Returns (fresh, dval): fresh when u,
+    free and r hold the output layer at the final lam, whose dual value is dval."""
     n, m = L.n, L.m
     oA = 4 * n + m
     for i in range(n):
         ui = x[L.u + i]
         x[L.free2 + i] = 1.0 if q[2 * n + i] < ui < q[3 * n + i] else 0.0
         x[L.u2 + i] = ui
+    d_old = _output(q, x, L, L.lam, L.u, L.free, L.r)
+    same = True
+    for i in range(n):
+        if x[L.free + i] != x[L.free2 + i]:
+            same = False
+            break
+    if same:  # the held multipliers free what the previous answer freed: no re-fit
+        return True, d_old
     for k in range(m):
         s = 0.0
         for i in range(n):
@@ -340,8 +354,7 @@ def _prime(q, x, L):  # pragma: no cover - compiled
         x[L.K + k * m + k] += reg
         x[L.rhs + k] += reg * x[L.lam + k]
     if not _chol_solve(x, L.K, L.rhs, L.lam2, m):
-        return False, 0.0
-    d_old = _output(q, x, L, L.lam, L.u, L.free, L.r)
+        return True, d_old  # u, free, r still hold the output at the held lam
     d_new = _output(q, x, L, L.lam2, L.u, L.free, L.r)
     if d_new > d_old:
         for k in range(m):
