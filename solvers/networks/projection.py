@@ -9,11 +9,14 @@ with ``W = diag(1/2G)``, and
 
 Equations, schemes and the stability argument: ``solvers.networks.projection_kernel``. By default
 it is integrated by pseudo-transient continuation (linearly implicit Euler with a growing
-dt; a step that lowers the network's Lyapunov function is rejected and retried smaller),
-so it reaches the equilibrium in a handful of steps; ``scheme="euler"`` integrates the same
+dt; a step that lowers the network's Lyapunov function is cut back to the maximum along it
+by an exact line search, or failing that retried smaller), so it reaches the equilibrium
+in a handful of steps; ``scheme="euler"`` integrates the same
 network by explicit Euler at a fixed dt. Warm start (default): the previous step's
 multipliers, re-fitted to its output, and the step size reached. docs/NETWORKS.md has the
-measurements.
+measurements. A solve is one compiled call on ``StepQP.packed`` and one state array the
+adapter keeps (``projection_kernel.solve_packed``); ``solve_time`` times that call alone,
+as CasADi's adapters time their ``evaluate()``.
 
 With rows ``C u <= d`` (``qp.has_inequalities``) the network gains one multiplier neuron
 per row, kept >= 0 by a projection: the primal-dual projection network of
@@ -52,6 +55,7 @@ from .duals import projection_duals
 from .packing import pack
 
 _P_DT, _P_PRIME = K.FIELD["dt"], K.FIELD["prime"]
+_S_LAST_DT = K.S_X + K.R_LAST_DT
 
 
 class ProjectionNetwork(NetworkSolver):
@@ -93,6 +97,13 @@ class ProjectionNetwork(NetworkSolver):
         "grow": Setting(4.0, positive_float, "adaptive: step multiplier after every accepted step"),
         "shrink": Setting(
             0.25, in_open_interval(0.0, 1.0), "adaptive: step multiplier after a rejected step"
+        ),
+        "line_search": Setting(
+            True,
+            boolean,
+            "adaptive: cut a step that lowers the Lyapunov function back to the maximum "
+            "along it (exact: the dual is piecewise quadratic along a line) instead of "
+            "retrying it with a smaller dt",
         ),
         "max_steps": Setting(500, positive_int, "cap on evaluated steps (rejected ones included)"),
         "warm_prime": Setting(
@@ -136,14 +147,13 @@ class ProjectionNetwork(NetworkSolver):
                 f"(the explicit step is unstable beyond), got {c['dt']}"
             )
         self._scheme = K.SCHEMES[c["scheme"]]
-        self._res = np.zeros(K.N_RES)
         self._packed_version = -1  # packed on the first solve (_pack)
         self._u = np.empty(0)
         self._compiled: set[str] = set()
 
     def _pack(self) -> np.ndarray:
         """The kernel's settings packed (``packing.pack``), again only after ``cfg`` changed; the
-        caller writes dt and prime in place per step."""
+        single solve copies them into its state array, the batch takes dt and prime apart."""
         c = self.cfg
         if self._packed_version != c.version:
             self._packed = pack(
@@ -160,14 +170,16 @@ class ProjectionNetwork(NetworkSolver):
                     tol_u=self.tol,
                     blowup=c["blowup"],
                     prime=False,
+                    line_search=c["line_search"],
                 )
             )
             self._packed_version = c.version
         return self._packed
 
     def _reset(self) -> None:
-        self._lam: np.ndarray | None = None
+        self._warm = False  # the state holds a settled step to warm-start from
         self._dt_next = 0.0
+        self._state_key: tuple[int, int, int] | None = None  # (n, m, cfg version)
         self._y: np.ndarray | None = None  # (lam, nu) of the primal-dual network
         self._y_shape: tuple[int, int, int] | None = None
         # solve_batch's per-slot warm start: ((K, n, m), lam, u, next dt, settled)
@@ -189,19 +201,30 @@ class ProjectionNetwork(NetworkSolver):
             tol_u=1e-9,
             blowup=1e12,
             prime=True,
+            line_search=True,
         )
-        K.integrate_packed(
-            np.zeros(qp.m),
-            np.empty(qp.n),
-            qp.G,
-            qp.uhat,
-            qp.A,
-            qp.b,
-            qp.lb,
-            qp.ub,
-            pack(settings),
-            np.zeros(K.N_RES),
-        )
+        state = np.zeros(K.state_size(qp.n, qp.m))
+        state[: len(K.FIELD)] = pack(settings)
+        state[K.S_N], state[K.S_M], state[K.S_COLD] = qp.n, qp.m, 1.0
+        K.solve_packed(qp.packed, state)
+
+    def _state_for(self, n: int, m: int) -> np.ndarray:
+        """The kernel's state array (``projection_kernel.solve_packed``) for this shape and
+        these settings, made anew (and the warm start dropped) when either changed; views
+        of its lam, u and residual slots kept beside it."""
+        key = (n, m, self.cfg.version)
+        if self._state_key != key:
+            st = np.zeros(K.state_size(n, m))
+            st[: len(K.FIELD)] = self._pack()
+            st[K.S_N], st[K.S_M] = n, m
+            self._state = st
+            lay, x = K.layout(n, m), st[K.S_X :]
+            self._lam_v = x[lay.lam : lay.lam + m]
+            self._u_v = x[lay.u : lay.u + n]
+            self._res_v = x[: K.N_RES]
+            self._state_key = key
+            self._warm = False
+        return self._state
 
     @staticmethod
     def _compile_pd() -> None:
@@ -299,31 +322,26 @@ class ProjectionNetwork(NetworkSolver):
                 self._compiled.add("pd")
             return self._solve_rows(qp)
         c = self.cfg
-        t0 = clock()
-        lam = self._lam
-        dt0 = c["dt"]
-        prime = False
-        if lam is None or not c["warm_start"] or lam.shape[0] != qp.m or self._u.shape[0] != qp.n:
-            lam = np.zeros(qp.m)
-        else:
-            prime = c["warm_prime"]
-            if c["scheme"] == "adaptive" and c["warm_dt"]:
-                dt0 = self._dt_next  # the continuation resumes at the step size it had reached
-        if self._u.shape[0] != qp.n:
-            self._u = np.empty(qp.n)
-        packed = self._pack()
-        packed[_P_DT] = dt0
-        packed[_P_PRIME] = prime
-        outcome, steps = K.integrate_packed(
-            lam, self._u, qp.G, qp.uhat, qp.A, qp.b, qp.lb, qp.ub, packed, self._res
+        st = self._state_for(qp.n, qp.m)
+        warm = self._warm and c["warm_start"]
+        st[_P_PRIME] = warm and c["warm_prime"]
+        # warm, the continuation resumes at the step size it had reached
+        st[_P_DT] = (
+            self._dt_next if warm and c["scheme"] == "adaptive" and c["warm_dt"] else c["dt"]
         )
-        solve_time = clock() - t0  # nothing is set up per problem: all of it is solve time
-        if outcome == K.CONVERGED:
-            self._lam = lam
-            self._dt_next = float(self._res[K.R_LAST_DT])
-        else:
-            self._lam = None  # never warm-start from a failed run
-        return self._solution(qp, outcome, steps, self._res, lam, self._u, solve_time, None)
+        st[K.S_COLD] = not warm
+        # Timed: the compiled call alone, as CasADi's evaluate() is (the Python above is
+        # the adapter's, measured apart by ``bench overhead``); nothing is set up per
+        # problem, so all of it is solve time.
+        t0 = clock()
+        outcome, steps = K.solve_packed(qp.packed, st)
+        solve_time = clock() - t0
+        self._warm = outcome == K.CONVERGED  # never warm-start from a failed run
+        if self._warm:
+            self._dt_next = float(st[_S_LAST_DT])
+        return self._solution(
+            qp, outcome, steps, self._res_v, self._lam_v, self._u_v, solve_time, None
+        )
 
     def _solution(
         self,
@@ -346,6 +364,7 @@ class ProjectionNetwork(NetworkSolver):
             "network_time": r[K.R_TIME],
             "residual": {"primal": r[K.R_PRIMAL], "predicted_du": r[K.R_PREDICTED]},
             "rejected_steps": int(r[K.R_REJECTED]),
+            "cut_steps": int(r[K.R_CUTS]),
             "scheme": c["scheme"],
         }
         if self._first:
@@ -368,6 +387,9 @@ class ProjectionNetwork(NetworkSolver):
         if outcome == K.MAX_STEPS:
             info["reason"] = f"not settled within max_steps={c['max_steps']}"
             return Solution(Status.MAX_ITER, iterations=steps, solve_time=solve_time, info=info)
+        if outcome == K.BAD_SHAPE:  # a bug of this adapter's, never a property of the problem
+            info["reason"] = f"kernel state not made for n = {qp.n}, m = {qp.m}"
+            return Solution(Status.ERROR, iterations=steps, solve_time=solve_time, info=info)
         info["reason"] = (
             "diverged (non-finite or exploding multipliers; the problem may be infeasible)"
         )
