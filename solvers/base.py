@@ -26,7 +26,15 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from .claims import claim_residuals
+from .batch import BatchSolutions
+from .claims import (
+    LIMITED_FAILURES,
+    claim_kept,
+    claim_residuals,
+    mark_inaccurate,
+    mark_time_limit,
+    stopped_at_time_limit,
+)
 from .kkt import residuals
 from .problem import StepQP
 from .solution import Solution, Status
@@ -146,7 +154,7 @@ class Solver(ABC):
             return Solution(Status.ERROR, info={"exception": f"{type(exc).__name__}: {exc}"})
         return self._checked(qp, sol)
 
-    def solve_batch(self, qps: Sequence[StepQP]) -> list[Solution]:
+    def solve_batch(self, qps: Sequence[StepQP]) -> BatchSolutions:
         """Solve many independent QPs (the same control step of K episodes, Monte Carlo
         over seeds) in one call; here a plain loop over ``solve``, in order, which the
         networks replace by one compiled call parallel across the problems.
@@ -159,17 +167,21 @@ class Solver(ABC):
 
         Returns
         -------
-        list of Solution
-            One per problem, in order, each as ``solve`` returns it (claim checked). The
-            solver's state after the call is what the loop left (the last problem's warm
-            start); overrides say what they keep.
+        BatchSolutions
+            A ``Sequence[Solution]``: one per problem, in order, each as ``solve`` returns
+            it (claim checked), and the batch as arrays (``u``, ``status``, ``ok``, ...;
+            ``solvers.batch``). Here built from the loop's Solutions; an override may
+            build its Solutions when first read. The solver's state after the call is
+            what the loop left (the last problem's warm start); overrides say what they
+            keep.
 
         Raises
         ------
         TypeError
             If an item is not a ``StepQP``.
         """
-        return [self.solve(qp) for qp in qps]
+        qps = list(qps)
+        return BatchSolutions.of(qps, [self.solve(qp) for qp in qps])
 
     def _checked(
         self,
@@ -220,24 +232,14 @@ class Solver(ABC):
                 # residuals (row multipliers >= 0 estimated with the bound ones) judge
                 res = residuals(qp, sol.u, active_tol=tol)
                 eq, bound, rows, stat = res.equality, res.bound, res.inequality, res.stationarity
-            if max(eq, bound, rows) > tol or stat > stat_tol:
-                sol.info["claimed_status"] = sol.status.value
-                sol.info["claim_check"] = {
-                    "equality": eq,
-                    "bound": bound,
-                    "inequality": rows,
-                    "stationarity": stat,
-                    "tolerance": tol,
-                }
-                sol.status = Status.INACCURATE
+            if not claim_kept(eq, bound, rows, stat, stat_tol, tol):
+                mark_inaccurate(sol, eq, bound, rows, stat, tol)
         elif (
-            sol.status in (Status.ERROR, Status.MAX_ITER)
+            sol.status in LIMITED_FAILURES
             and self.time_limit is not None
-            and sol.solve_time >= 0.95 * self.time_limit
+            and stopped_at_time_limit(sol.solve_time, self.time_limit)
         ):
-            sol.info["claimed_status"] = sol.status.value
-            sol.info["reason"] = f"solve stopped at its time limit of {self.time_limit:g} s"
-            sol.status = Status.TIME_LIMIT
+            mark_time_limit(sol, self.time_limit)
         return sol
 
     @abstractmethod

@@ -6,12 +6,21 @@ the stationarity residual with the multipliers estimated from ``u`` by least squ
 the rows of the variables off their bounds), computed by one numba kernel: the check runs
 after every solve, and numpy's per-call costs (about 80 us for the paper's n = 3) would
 have dwarfed the fastest solvers' 2-40 us.
+
+The decision on those residuals is one rule, ``claim_kept`` (and ``stopped_at_time_limit``
+for failures), written with operators only, so that ``Solver._claim_checked`` applies it
+to one answer's floats and ``solvers.batch.decide`` to a batch's arrays; ``mark_inaccurate``
+/ ``mark_time_limit`` record a changed status in a ``Solution``'s info, for both.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numba import njit
+
+from .solution import Solution, Status
 
 
 @njit(cache=True)
@@ -131,3 +140,60 @@ def claim_residuals(
         stat = max(stat, v)
     eps = 2.220446049250313e-16
     return eq, bound, stat, tol * max(1.0, 2.0 * Gmax) + 16.0 * eps * gmax
+
+
+#: a failed solve (``error`` / ``max_iter``) whose solve time reached this share of the
+#: solver's time limit stopped at the limit: it is reported as ``time_limit``
+TIME_LIMIT_SHARE = 0.95
+#: the failures that ``stopped_at_time_limit`` may turn into ``time_limit``
+LIMITED_FAILURES = (Status.ERROR, Status.MAX_ITER)
+
+
+def claim_kept(eq: Any, bound: Any, rows: Any, stat: Any, stat_tol: Any, tol: float) -> Any:
+    """Whether an ``optimal`` claim stands: the equality, bound and row residuals within
+    ``tol`` and the stationarity residual within ``stat_tol`` (``claim_residuals``' fourth
+    result). The one rule of ``Solver._claim_checked`` and of its vectorised form
+    (``solvers.batch.decide``): floats give a bool, arrays of shape (K,) a bool array
+    (elementwise). A NaN residual is not within any tolerance: the claim falls.
+
+    Parameters
+    ----------
+    eq, bound, rows : float or float array (K,)
+        max |A u - b|, the bound violation, max(C u - d, 0) (units of u and of the rows).
+    stat, stat_tol : float or float array (K,)
+        The stationarity residual and its tolerance (cost-gradient units).
+    tol : float
+        The profile's tolerance.
+    """
+    return (eq <= tol) & (bound <= tol) & (rows <= tol) & (stat <= stat_tol)
+
+
+def stopped_at_time_limit(solve_time: Any, time_limit: float | None) -> Any:
+    """Whether a failed solve of ``solve_time`` seconds (float or array (K,)) used up the
+    solver's ``time_limit`` (seconds; None: no limit, always False): the rule that turns
+    an ``error`` / ``max_iter`` into ``time_limit``."""
+    return time_limit is not None and solve_time >= TIME_LIMIT_SHARE * time_limit
+
+
+def mark_inaccurate(
+    sol: Solution, eq: float, bound: float, rows: float, stat: float, tol: float
+) -> None:
+    """Turn ``sol``'s fallen ``optimal`` claim (``claim_kept`` False) into ``inaccurate``,
+    the claim in ``info["claimed_status"]`` and the residuals in ``info["claim_check"]``."""
+    sol.info["claimed_status"] = sol.status.value
+    sol.info["claim_check"] = {
+        "equality": eq,
+        "bound": bound,
+        "inequality": rows,
+        "stationarity": stat,
+        "tolerance": tol,
+    }
+    sol.status = Status.INACCURATE
+
+
+def mark_time_limit(sol: Solution, time_limit: float) -> None:
+    """Turn ``sol``'s failure (``stopped_at_time_limit`` True) into ``time_limit``, the
+    solver's word in ``info["claimed_status"]``."""
+    sol.info["claimed_status"] = sol.status.value
+    sol.info["reason"] = f"solve stopped at its time limit of {time_limit:g} s"
+    sol.status = Status.TIME_LIMIT

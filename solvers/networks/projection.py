@@ -31,6 +31,7 @@ import numba
 import numpy as np
 
 from ..base import clock
+from ..batch import CODE, BatchSolutions, decide, has_solution, settle
 from ..problem import StepQP
 from ..registry import register
 from ..solution import Solution, Status, deferred_duals
@@ -335,12 +336,13 @@ class ProjectionNetwork(NetworkSolver):
         u: np.ndarray,
         solve_time: float,
         batch: dict[str, Any] | None,
+        cfg: dict[str, Any] | None = None,
     ) -> Solution:
         """The ``Solution`` of one kernel run on ``qp``: outcome code, evaluated steps, its
         ``res`` slots (an array or list of N_RES floats), final multipliers (m,) (the duals
         are built from them) and output (n,); ``batch`` (``solve_batch``'s record) joins
-        its info."""
-        c = self.cfg
+        its info; ``cfg``: the settings it ran with (default: the current ones)."""
+        c = self.cfg if cfg is None else cfg
         r = res if isinstance(res, list) else res.tolist()  # floats in one call
         info = {
             "network_time": r[K.R_TIME],
@@ -373,7 +375,7 @@ class ProjectionNetwork(NetworkSolver):
         )
         return Solution(Status.ERROR, iterations=steps, solve_time=solve_time, info=info)
 
-    def solve_batch(self, qps: Sequence[StepQP]) -> list[Solution]:
+    def solve_batch(self, qps: Sequence[StepQP]) -> BatchSolutions:
         """K same-shape problems without rows in one compiled call, parallel across them
         (``projection_batch``); anything else goes through ``Solver.solve_batch``'s loop.
 
@@ -382,10 +384,18 @@ class ProjectionNetwork(NetworkSolver):
         exactly as ``solve`` carries them from one step to the next) when that call had
         the same K, n and m; so K episodes advanced in lockstep each warm-start from their
         own previous step. A slot that did not settle starts cold. ``solve``'s own warm
-        start is neither used nor changed. Each ``Solution``'s ``solve_time`` is the
-        batch's time (stacking the arrays and the compiled call) over K, the whole in
-        ``info["batch"]``; the claim check is ``Solver.solve``'s, on residuals computed in
-        the parallel loop.
+        start is neither used nor changed.
+
+        Returns
+        -------
+        BatchSolutions
+            The answers as arrays (``u`` (K, n) with NaN rows where there is no solution,
+            ``status``, ``ok``, ``iterations``, ``solve_time``), the claim decision of
+            ``Solver.solve`` taken on them from the residuals the parallel loop computed
+            (``solvers.batch.decide``); item i's ``Solution`` is built when first read,
+            as ``solve`` would have built it. Each ``solve_time`` is the batch's time
+            (stacking the arrays and the compiled call) over K, the whole in each
+            Solution's ``info["batch"]``.
         """
         qps = list(qps)
         for qp in qps:
@@ -395,19 +405,35 @@ class ProjectionNetwork(NetworkSolver):
                 )
         if not qps or not B.same_shape(qps):
             return super().solve_batch(qps)
-        run = self.run_batch(qps)
-        share = run.time / len(qps)
-        batch = {"size": len(qps), "time": run.time, "threads": run.threads}
-        # Python lists once, not a numpy scalar per field per problem
-        res_l, claim_l, lam_l = run.res.tolist(), run.claim.tolist(), run.lam.tolist()
-        out_l, steps_l = run.outcome.tolist(), run.steps.tolist()
-        u = run.u
-        out = []
-        for i, qp in enumerate(qps):
-            o = out_l[i]
-            sol = self._solution(qp, o, steps_l[i], res_l[i], lam_l[i], u[i], share, batch)
-            e, bd, sr, stol = claim_l[i]
-            out.append(self._checked(qp, sol, (e, bd, sr, stol) if o == K.CONVERGED else None))
+        return self._batch_solutions(qps, self.run_batch(qps))
+
+    def _batch_solutions(self, qps: list[StepQP], run: B.BatchRun) -> BatchSolutions:
+        """``run``'s answers to ``qps`` as a ``BatchSolutions``: statuses decided on the
+        arrays, item i built by ``_solution`` (then ``settle``) when first read, from
+        copies of the arrays (the run's ``lam`` / ``u`` are the next call's warm start)."""
+        k = len(qps)
+        share = run.time / k
+        batch = {"size": k, "time": run.time, "threads": run.threads}
+        outcome, steps = run.outcome.copy(), run.steps.copy()
+        res, claim, lam, u = run.res.copy(), run.claim.copy(), run.lam.copy(), run.u.copy()
+        codes = np.where(outcome == K.MAX_STEPS, CODE[Status.MAX_ITER], CODE[Status.ERROR])
+        # a non-finite vector is no solution (as Solution makes it): error
+        codes[(outcome == K.CONVERGED) & np.isfinite(u).all(axis=1)] = CODE[Status.OPTIMAL]
+        tol, limit = self.tolerance, self.time_limit
+        codes = decide(codes, claim, tol, share, limit)
+        u[~has_solution(codes)] = np.nan
+        cfg = dict(self.cfg)  # an item built later reads the settings of this call
+
+        def make(i: int) -> Solution:
+            o = int(outcome[i])
+            sol = self._solution(
+                qps[i], o, int(steps[i]), res[i].tolist(), lam[i].tolist(), u[i], share, batch, cfg
+            )
+            return settle(sol, int(codes[i]), claim[i].tolist(), tol, limit)
+
+        out = BatchSolutions(codes, u, steps, np.full(k, share), make)
+        if self._first:
+            out[0]  # built now: the solver's first answer carries the compile time
         return out
 
     def run_batch(self, qps: Sequence[StepQP]) -> B.BatchRun:

@@ -117,7 +117,7 @@ def test_batch_items_must_be_step_qps(paper_qps):
     for name in (NET, "reference"):
         with pytest.raises(TypeError, match="StepQP"):
             solvers.make(name).solve_batch([paper_qps[0], "qp"])  # type: ignore[list-item]
-    assert solvers.make(NET).solve_batch([]) == []
+    assert len(solvers.make(NET).solve_batch([])) == 0
 
 
 def test_run_batch_is_the_compiled_part_and_refuses_mixed_shapes(paper_qps, family_episodes):
