@@ -15,8 +15,21 @@ the paper's problem and is stored and solved exactly as before: ``qp.p == 0`` an
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
+
+
+@lru_cache(maxsize=256)
+def packed_slices(n: int, m: int) -> dict[str, slice]:
+    """Where each array of a problem with n variables and m equality rows lies in its
+    ``StepQP.packed`` vector: G, uhat, lb, ub (n each), b (m), then A row-major (m n).
+    The dict is shared (cached): do not change it."""
+    out, start = {}, 0
+    for name, size in (("G", n), ("uhat", n), ("lb", n), ("ub", n), ("b", m), ("A", m * n)):
+        out[name] = slice(start, start + size)
+        start += size
+    return out
 
 
 def _as_vector(name: str, value: object, n: int | None) -> np.ndarray:
@@ -79,10 +92,36 @@ class StepQP:
             raise ValueError(f"StepQP.lb: lb[{i}] = {lb[i]} > ub[{i}] = {ub[i]}")
         if (lb == np.inf).any() or (ub == -np.inf).any():
             raise ValueError("StepQP.lb/ub: a lower bound of +inf or upper bound of -inf is empty")
-        for name, arr in (("G", G), ("uhat", uhat), ("A", A), ("b", b), ("lb", lb), ("ub", ub)):
-            arr.setflags(write=False)
-            object.__setattr__(self, name, arr)
+        self._bind_packed(np.concatenate([G, uhat, lb, ub, b, A.reshape(-1)]), n, A.shape[0])
         self._check_inequalities(n)
+
+    def _bind_packed(self, packed: np.ndarray, n: int, m: int) -> None:
+        """Hold ``packed`` (read-only) and G, uhat, A, b, lb, ub as views of it."""
+        packed.setflags(write=False)
+        object.__setattr__(self, "_packed", packed)
+        for name, sl in packed_slices(n, m).items():
+            view = packed[sl].reshape(m, n) if name == "A" else packed[sl]
+            object.__setattr__(self, name, view)
+
+    def __getstate__(self) -> dict:
+        # the packed vector is rebuilt on load (its views would be pickled as copies)
+        return {k: v for k, v in self.__dict__.items() if k != "_packed"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        A = np.asarray(state["A"], dtype=float)
+        parts = [np.asarray(state[k], dtype=float) for k in ("G", "uhat", "lb", "ub", "b")]
+        self._bind_packed(np.concatenate([*parts, A.reshape(-1)]), A.shape[1], A.shape[0])
+        for name in ("C", "d"):
+            if isinstance(state.get(name), np.ndarray):
+                state[name].setflags(write=False)
+
+    @property
+    def packed(self) -> np.ndarray:
+        """The problem's arrays in one read-only float64 vector of length 4n + m + m n
+        (layout: ``packed_slices``); G, uhat, A, b, lb and ub are views of it, so that a
+        batch of problems stacks with one copy per problem (``projection_batch.stack``)."""
+        return self._packed  # type: ignore[attr-defined]
 
     def _check_inequalities(self, n: int) -> None:
         """Validate and freeze ``C`` (p, n) and ``d`` (p,): both or neither, finite."""

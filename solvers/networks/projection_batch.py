@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..claims import claim_residuals
-from ..problem import StepQP
+from ..problem import StepQP, packed_slices
 from . import projection_kernel as K
 
 #: claim[] columns written by ``integrate_batch`` (``claim_residuals``' four results)
@@ -60,16 +60,14 @@ def same_shape(qps: Sequence[StepQP]) -> bool:
 
 def stack(qps: Sequence[StepQP]) -> Stacked:
     """The problems' arrays stacked along a new first axis (shapes in the module
-    docstring); the problems must pass ``same_shape``."""
-    # np.array over a list of same-shape arrays: a third of np.stack's time
-    return Stacked(
-        np.array([qp.G for qp in qps]),
-        np.array([qp.uhat for qp in qps]),
-        np.array([qp.A for qp in qps]),
-        np.array([qp.b for qp in qps]),
-        np.array([qp.lb for qp in qps]),
-        np.array([qp.ub for qp in qps]),
-    )
+    docstring, each C-contiguous); the problems must pass ``same_shape``."""
+    # one copy per problem of its packed vector, then one copy per field of a column
+    # block: measured at K = 4096, n = 7 about 0.2 us a problem, against 0.9 us for
+    # np.array over each field's K arrays and 3 us for np.empty and a loop of assignments
+    k, (n, m) = len(qps), (qps[0].n, qps[0].m)
+    P = np.array([qp.packed for qp in qps])
+    f = {name: np.ascontiguousarray(P[:, sl]) for name, sl in packed_slices(n, m).items()}
+    return Stacked(f["G"], f["uhat"], f["A"].reshape(k, m, n), f["b"], f["lb"], f["ub"])
 
 
 @njit(cache=True)
