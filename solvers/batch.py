@@ -108,7 +108,7 @@ def settle(
     if status is sol.status:
         return sol
     if status is Status.INACCURATE and sol.status is Status.OPTIMAL:
-        mark_inaccurate(sol, claim[0], claim[1], 0.0, claim[2], tol)
+        mark_inaccurate(sol, float(claim[0]), float(claim[1]), 0.0, float(claim[2]), tol)
     elif status is Status.TIME_LIMIT and sol.status in LIMITED_FAILURES and time_limit:
         mark_time_limit(sol, time_limit)
     else:

@@ -405,7 +405,7 @@ class ProjectionNetwork(NetworkSolver):
                 )
         if not qps or not B.same_shape(qps):
             return super().solve_batch(qps)
-        return self._batch_solutions(qps, self.run_batch(qps))
+        return self._batch_solutions(qps, self._run_batch(qps))
 
     def _batch_solutions(self, qps: list[StepQP], run: B.BatchRun) -> BatchSolutions:
         """``run``'s answers to ``qps`` as a ``BatchSolutions``: statuses decided on the
@@ -424,12 +424,16 @@ class ProjectionNetwork(NetworkSolver):
         u[~has_solution(codes)] = np.nan
         cfg = dict(self.cfg)  # an item built later reads the settings of this call
 
+        lists: list[list[Any]] = []  # the arrays as Python lists, made on the first read
+
         def make(i: int) -> Solution:
-            o = int(outcome[i])
+            if not lists:  # one tolist per array: a numpy scalar or row per field costs more
+                lists.extend(a.tolist() for a in (outcome, steps, res, lam, codes))
+            o_l, st_l, res_l, lam_l, code_l = lists
             sol = self._solution(
-                qps[i], o, int(steps[i]), res[i].tolist(), lam[i].tolist(), u[i], share, batch, cfg
+                qps[i], o_l[i], st_l[i], res_l[i], lam_l[i], u[i], share, batch, cfg
             )
-            return settle(sol, int(codes[i]), claim[i].tolist(), tol, limit)
+            return settle(sol, code_l[i], claim[i], tol, limit)
 
         out = BatchSolutions(codes, u, steps, np.full(k, share), make)
         if self._first:
@@ -460,6 +464,10 @@ class ProjectionNetwork(NetworkSolver):
                 f"{self.name}.run_batch: needs one or more problems of one shape without "
                 "rows C u <= d (solve_batch takes any)"
             )
+        return self._run_batch(qps)
+
+    def _run_batch(self, qps: Sequence[StepQP]) -> B.BatchRun:
+        """``run_batch`` on problems already checked (``solve_batch`` checks them once)."""
         if "batch" not in self._compiled:
             self._compile_batch()
             self._compiled.add("batch")

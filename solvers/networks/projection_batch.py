@@ -54,8 +54,10 @@ class BatchRun(NamedTuple):
 def same_shape(qps: Sequence[StepQP]) -> bool:
     """True if every problem has the first one's n and m and none has rows ``C u <= d``
     (the batched kernel's case)."""
-    n, m = qps[0].n, qps[0].m
-    return all(qp.n == n and qp.m == m and not qp.has_inequalities for qp in qps)
+    # A's shape is (m, n) (StepQP checks the rest against it); attributes, not the n / m
+    # / p properties: 0.1 us a problem instead of 0.4
+    shape = qps[0].A.shape
+    return all(qp.A.shape == shape and (qp.C is None or not qp.C.shape[0]) for qp in qps)
 
 
 def stack(qps: Sequence[StepQP]) -> Stacked:
