@@ -248,10 +248,16 @@ class BatchSolutions(Sequence[Solution]):
     @property
     def status(self) -> np.ndarray:
         """Each answer's ``Status`` after the claim decision, a read-only object array
-        (K,): ``batch.status == Status.OPTIMAL`` is a bool mask."""
+        (K,) of the members. For a mask use ``mask(Status.OPTIMAL)`` (or
+        ``status == "optimal"``): ``status == Status.OPTIMAL`` is all False, since numpy
+        turns the member into the string ``str()`` gives ("Status.OPTIMAL", cut)."""
         if self._status is None:
             self._status = _frozen(_OBJECTS[self._codes])
         return self._status
+
+    def mask(self, *statuses: Status) -> np.ndarray:
+        """Bool (K,): the answers whose status is one of ``statuses``."""
+        return np.isin(self._codes, [CODE[Status(s)] for s in statuses])
 
     @property
     def codes(self) -> np.ndarray:

@@ -4,9 +4,13 @@ K episodes of one family are advanced in lockstep and each control step's K QPs 
 in one call: the network by its compiled ``solve_batch`` (one numba call parallel across
 the K problems), each per-call solver by ``Solver.solve_batch``'s plain loop over
 ``solve`` (the baseline), and the network by that same loop too. Throughput = QPs solved
-over the wall time of the calls (the whole calls: building every ``Solution`` and the claim
-check included), per solver, for every K and n of the settings; the baseline is the best
-per-call solver of the same run. A benchmark, not a test.
+over the wall time of the calls, per solver and mode (``MODES``), for every K and n of the
+settings. The network's batched call is timed three ways: as a user of its arrays pays it
+(``batched``: the call and reading ``u`` and ``status``, the claim decision included, no
+``Solution`` built), with every one of its K Solutions read (``materialised``), and its
+compiled part alone (``core``: ``run_batch``); a looping solver's whole calls
+(``loop``: every ``Solution`` and its claim check). The baseline is the best per-call
+solver of the same run. A benchmark, not a test.
 
 Episodes: seeds 0 .. S-1 of the family at each n, each the reference's closed loop
 (``scenarios.simulate``), replayed, so every solver gets the same QPs; a batch's episode e
@@ -40,6 +44,7 @@ import numpy as np
 
 import solvers
 from solvers import Solver, StepQP
+from solvers.batch import BatchSolutions
 
 #: the shipped settings file
 SETTINGS_FILE = Path(__file__).with_name("batch.toml")
@@ -156,7 +161,9 @@ def episodes(
     return [q[:steps] for q in qps], [r[:steps] for r in refs]
 
 
-def _ok(sols: list[Any], refs: list[np.ndarray | None], tol: float) -> int:
+def ok_count(sols: Sequence[Any], refs: Sequence[np.ndarray | None], tol: float) -> int:
+    """How many answers (objects with ``status`` and ``u``: Solutions) are ``optimal``
+    with max |u - u_ref| within ``tol`` of the reference's answer (None: it has none)."""
     return sum(
         1
         for s, r in zip(sols, refs)
@@ -165,6 +172,30 @@ def _ok(sols: list[Any], refs: list[np.ndarray | None], tol: float) -> int:
         and r is not None
         and float(np.max(np.abs(s.u - r))) <= tol
     )
+
+
+def ok_count_arrays(batch: BatchSolutions, refs: Sequence[np.ndarray | None], tol: float) -> int:
+    """``ok_count`` from a batch's arrays (``status``, ``u``), no Solution read: the same
+    rule; a NaN row (no solution) or a missing reference is never within ``tol``."""
+    u = batch.u
+    have = np.array([r is not None for r in refs], dtype=bool)
+    nan = np.full(u.shape[1], np.nan)
+    ref = np.array([nan if r is None else r for r in refs]).reshape(u.shape)
+    with np.errstate(invalid="ignore"):
+        err = np.max(np.abs(u - ref), axis=1, initial=0.0)
+    optimal = batch.mask(solvers.Status.OPTIMAL)
+    return int(np.count_nonzero(optimal & have & (err <= tol)))
+
+
+#: what each mode times (docs/NETWORKS.md section 7 and the report say the same)
+MODES = {
+    "batched": "solve_batch, then its arrays u, status and the optimal mask read (no "
+    "Solution built)",
+    "materialised": "solve_batch, then every one of its K Solutions read",
+    "core": "run_batch alone: the network's compiled part (stacking, the parallel kernel "
+    "with the claim residuals; arrays out, no claim decision, no Solution)",
+    "loop": "Solver.solve_batch: the plain loop over solve (K whole calls, every Solution)",
+}
 
 
 def measure(
@@ -178,20 +209,12 @@ def measure(
     """One (solver, mode) over the lockstep batches ``qps[t]`` (K QPs each): the median
     pass's wall time over the calls of steps 1 .. T-1 (step 0, untimed, compiles and sets
     up), the QPs per second, and the share of those answers within the tolerance of the
-    reference (median pass). ``mode``: ``"batched"`` (the solver's own ``solve_batch``),
-    ``"core"`` (the projection network's ``run_batch``: its compiled part, arrays out, no
-    Solution objects; the converged answers' claim residuals computed, not judged) or
-    ``"loop"`` (``Solver.solve_batch``, the plain loop)."""
+    reference (median pass; counted after each call's timing). ``mode``: one of
+    ``MODES``, which says what each times."""
     totals, oks = [], []
     for _ in range(repeats):
         solver = solvers.make(name, profile)
-        call: Callable[[list[StepQP]], Any]
-        answers: Callable[[Any], list[Any]]
-        if mode == "core":
-            call, answers = solver.run_batch, _core_answers  # type: ignore[attr-defined]
-        else:
-            call = solver.solve_batch if mode == "batched" else _loop(solver)
-            answers = _as_list
+        call, count_ok = _mode(solver, mode)
         # the first step untimed: it compiles or loads kernels and sets the solver up
         call(qps[0])
         total, ok = 0.0, 0
@@ -205,7 +228,7 @@ def measure(
                 t0 = time.perf_counter()
                 out = call(batch)
                 total += time.perf_counter() - t0
-                ok += _ok(answers(out), ref, solver.tolerance)
+                ok += count_ok(out, ref, solver.tolerance)
                 del out
         finally:
             gc.enable()
@@ -222,37 +245,48 @@ def measure(
     }
 
 
-def _as_list(sols: Any) -> list[Any]:
-    return list(sols)
+def _mode(solver: Solver, mode: str) -> tuple[Callable[[list[StepQP]], Any], Callable[..., int]]:
+    """The timed call of ``mode`` (``MODES``) and how its answers are counted ok."""
+    if mode == "batched":
+
+        def arrays(qps: list[StepQP]) -> BatchSolutions:
+            out = solver.solve_batch(qps)
+            out.u, out.status, out.mask(solvers.Status.OPTIMAL)  # what a controller reads
+            return out
+
+        return arrays, ok_count_arrays
+    if mode == "materialised":
+        return (lambda qps: list(solver.solve_batch(qps))), ok_count
+    if mode == "core":
+        return solver.run_batch, _core_ok  # type: ignore[attr-defined]
+    if mode == "loop":
+        # the base class's solve_batch (the plain loop) bound to the solver
+        return (lambda qps: Solver.solve_batch(solver, qps)), ok_count
+    raise ValueError(f"batch: mode must be one of {sorted(MODES)}, got {mode!r}")
 
 
-def _core_answers(run: Any) -> list[Any]:
-    """A ``run_batch`` result as the per-problem (status, u) records ``_ok`` reads (built
-    after the timing: the core mode times the compiled part alone)."""
+def _core_ok(run: Any, refs: Sequence[np.ndarray | None], tol: float) -> int:
+    """``ok_count`` of a ``run_batch`` result, its converged outputs taken as optimal
+    (counted after the timing: the core mode times the compiled part alone)."""
     from solvers.networks import projection_kernel as K
 
-    return [
+    answers = [
         SimpleNamespace(
             status=solvers.Status.OPTIMAL if o == K.CONVERGED else solvers.Status.ERROR,
             u=run.u[i],
         )
         for i, o in enumerate(run.outcome.tolist())
     ]
-
-
-def _loop(solver: Solver) -> Any:
-    """The base class's ``solve_batch`` (the plain loop) bound to ``solver``."""
-    return lambda qps: Solver.solve_batch(solver, qps)
+    return ok_count(answers, refs, tol)
 
 
 def run(settings: BatchSettings, log: Any = None) -> list[dict[str, Any]]:
     """Every (n, K, solver, mode) of ``settings``; rows with the columns of ``COLUMNS``."""
-    import numba
-
     rows: list[dict[str, Any]] = []
-    plan = [(settings.network, "batched"), (settings.network, "loop")]
+    plan = [(settings.network, "loop")]
     if hasattr(solvers.solver_class(settings.network), "run_batch"):
-        plan.insert(1, (settings.network, "core"))
+        plan[:0] = [(settings.network, "core")]
+    plan[:0] = [(settings.network, "batched"), (settings.network, "materialised")]
     plan += [(b, "loop") for b in settings.baselines if b != settings.network]
     for n in settings.n:
         eps, refs = episodes(settings.family, n, settings.seeds, settings.steps)
@@ -262,7 +296,7 @@ def run(settings: BatchSettings, log: Any = None) -> list[dict[str, Any]]:
             answers = [[refs[e % s][t] for e in range(k)] for t in range(steps)]
             for name, mode in plan:
                 r = measure(name, mode, batches, answers, settings.profile, settings.repeats)
-                threads = numba.get_num_threads() if mode == "batched" else 1
+                threads = 1 if mode == "loop" else _threads(name, settings.profile, k)
                 row = {"n": n, "k": k, "solver": name, "mode": mode, "steps": steps}
                 rows.append({**row, **r, "threads": threads})
                 if log:
@@ -273,59 +307,110 @@ def run(settings: BatchSettings, log: Any = None) -> list[dict[str, Any]]:
     return rows
 
 
+def _threads(name: str, profile: str, k: int) -> int:
+    """The threads a batched call of K problems runs on: numba's, or 1 below the
+    solver's ``batch_threads_min``."""
+    import numba
+
+    lowest = solvers.make(name, profile).settings.get("batch_threads_min", 1)
+    return numba.get_num_threads() if k >= lowest else 1
+
+
 def ratios(df: Any, network: str) -> Any:
-    """Per (n, K): the network's batched throughput, its own loop's, the best looping
-    per-call solver (name, throughput) and the ratio batched / best looped."""
+    """Per (n, K): the network's throughput in each mode (batched with arrays read, with
+    every Solution read, its compiled core, its own loop), the best looping per-call
+    solver (name, throughput) and each batched mode's ratio to it."""
     import pandas as pd
 
     out = []
     for (n, k), g in df.groupby(["n", "k"], sort=True):
-        bat = g[(g["solver"] == network) & (g["mode"] == "batched")]
-        own = g[(g["solver"] == network) & (g["mode"] == "loop")]
-        core = g[(g["solver"] == network) & (g["mode"] == "core")]
+        net = g[g["solver"] == network].set_index("mode")
         others = g[(g["solver"] != network) & (g["mode"] == "loop")]
-        if bat.empty or others.empty:
+        if not {"batched", "materialised"} & set(net.index) or others.empty:
             continue
         best = others.loc[others["qps_per_s"].idxmax()]
-        b = float(bat["qps_per_s"].iloc[0])
+        b = float(best["qps_per_s"])
+
+        def rate(mode: str) -> float | None:
+            return float(net.at[mode, "qps_per_s"]) if mode in net.index else None
+
+        def ratio(mode: str) -> float | None:
+            r = rate(mode)
+            return None if r is None else r / b
+
+        def ok(mode: str) -> float | None:
+            return float(net.at[mode, "ok_share"]) if mode in net.index else None
+
         out.append(
             {
                 "n": int(n),
                 "k": int(k),
-                "batched_qps_per_s": b,
-                "network_loop_qps_per_s": float(own["qps_per_s"].iloc[0]) if len(own) else None,
+                "batched_qps_per_s": rate("batched"),
+                "materialised_qps_per_s": rate("materialised"),
+                "core_qps_per_s": rate("core"),
+                "network_loop_qps_per_s": rate("loop"),
                 "best_loop_solver": str(best["solver"]),
-                "best_loop_qps_per_s": float(best["qps_per_s"]),
-                "ratio": b / float(best["qps_per_s"]),
-                "core_qps_per_s": float(core["qps_per_s"].iloc[0]) if len(core) else None,
-                "core_ratio": (
-                    float(core["qps_per_s"].iloc[0]) / float(best["qps_per_s"])
-                    if len(core)
-                    else None
-                ),
-                "batched_ok_share": float(bat["ok_share"].iloc[0]),
+                "best_loop_qps_per_s": b,
+                "ratio": ratio("batched"),
+                "materialised_ratio": ratio("materialised"),
+                "core_ratio": ratio("core"),
+                "batched_ok_share": ok("batched"),
+                "materialised_ok_share": ok("materialised"),
                 "best_loop_ok_share": float(best["ok_share"]),
             }
         )
     return pd.DataFrame(out)
 
 
+#: the ratios table's header (markdown and the report), one entry per column
+HEADER = (
+    "n",
+    "K",
+    "batched, arrays read (QPs/s)",
+    "batched, every Solution read",
+    "compiled core",
+    "network looped",
+    "best per-call solver",
+    "its QPs/s (looped)",
+    "arrays / best",
+    "Solutions / best",
+    "core / best",
+    "ok arrays / Solutions / best",
+)
+
+
+def table_rows(rt: Any) -> list[list[str]]:
+    """The ratios table's cells (``HEADER``), as text."""
+
+    def num(x: Any, fmt: str) -> str:
+        return "-" if x is None or x != x else format(x, fmt)
+
+    return [
+        [
+            str(r.n),
+            str(r.k),
+            num(r.batched_qps_per_s, ",.0f"),
+            num(r.materialised_qps_per_s, ",.0f"),
+            num(r.core_qps_per_s, ",.0f"),
+            num(r.network_loop_qps_per_s, ",.0f"),
+            str(r.best_loop_solver),
+            num(r.best_loop_qps_per_s, ",.0f"),
+            num(r.ratio, ".2f"),
+            num(r.materialised_ratio, ".2f"),
+            num(r.core_ratio, ".2f"),
+            f"{num(r.batched_ok_share, '.3f')} / {num(r.materialised_ok_share, '.3f')} / "
+            f"{num(r.best_loop_ok_share, '.3f')}",
+        ]
+        for r in rt.itertuples()
+    ]
+
+
 def markdown(rt: Any) -> str:
-    """The ratios table as Markdown."""
-    head = (
-        "| n | K | network batched (QPs/s) | network looped | best per-call looped | "
-        "(QPs/s) | batched / best | compiled core (QPs/s) | core / best | ok batched / best |"
-        "\n|---|---|---|---|---|---|---|---|---|---|"
-    )
-    lines = [head]
-    for r in rt.itertuples():
-        core = "-" if r.core_qps_per_s is None else f"{r.core_qps_per_s:,.0f}"
-        cr = "-" if r.core_ratio is None else f"{r.core_ratio:.2f}"
-        lines.append(
-            f"| {r.n} | {r.k} | {r.batched_qps_per_s:,.0f} | {r.network_loop_qps_per_s:,.0f} | "
-            f"{r.best_loop_solver} | {r.best_loop_qps_per_s:,.0f} | {r.ratio:.2f} | {core} | "
-            f"{cr} | {r.batched_ok_share:.3f} / {r.best_loop_ok_share:.3f} |"
-        )
+    """The ratios table as Markdown, with what each mode times under it."""
+    lines = ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
+    lines += ["| " + " | ".join(row) + " |" for row in table_rows(rt)]
+    lines.append("")
+    lines += [f"- {mode}: {what}" for mode, what in MODES.items()]
     return "\n".join(lines)
 
 

@@ -3,7 +3,8 @@ solvers looping (``python -m bench batch --out RESULTS/batch``, ``bench.experime
 
 Read from ``RESULTS/batch/throughput.csv`` when the results folder has one; the section is
 left out otherwise. One table (per n and K: the network batched, its own loop, the best
-looping per-call solver and the ratio) and one figure (QPs/s against K, a panel per n).
+looping per-call solver and the ratios; each mode's timing said in the text) and one figure
+(QPs/s against K, a panel per n).
 """
 
 from __future__ import annotations
@@ -14,15 +15,24 @@ from typing import Any
 import pandas as pd
 
 from ..errors import ReportError
-from ..experiments.batch import COLUMNS, ratios
+from ..experiments.batch import COLUMNS, HEADER, MODES, ratios, table_rows
 from .document import Heading, Para, Table
 
 #: where the section looks inside a results folder
 THROUGHPUT = Path("batch") / "throughput.csv"
+#: each mode's name in the table's columns (``HEADER``)
+_LABEL = {
+    "batched": "batched, arrays read",
+    "materialised": "batched, every Solution read",
+    "core": "compiled core",
+    "loop": "looped",
+}
 
 
 def read(path: Path) -> pd.DataFrame:
-    """``throughput.csv`` of ``python -m bench batch``.
+    """``throughput.csv`` of ``python -m bench batch`` (a table from before the modes
+    ``batched`` / ``materialised`` were split has its ``batched`` rows read as
+    ``materialised``: they timed every Solution built).
 
     Raises
     ------
@@ -36,12 +46,18 @@ def read(path: Path) -> pd.DataFrame:
             f"{path}: not a batch throughput table (no column(s) {', '.join(missing)}; "
             "expected the throughput.csv of `python -m bench batch`)"
         )
+    modes = set(df["mode"])
+    if "batched" in modes and "materialised" not in modes:
+        # a table written before the batched modes were split: its "batched" rows timed
+        # the call with every Solution built, what "materialised" times now
+        df = df.assign(mode=df["mode"].replace({"batched": "materialised"}))
     return df
 
 
 def figure(df: pd.DataFrame, network: str) -> Any:
-    """QPs per second against K (log-log), one panel per n: the network batched (solid,
-    thick), the network looped and every per-call solver looped (dashed)."""
+    """QPs per second against K (log-log), one panel per n: the network's batched modes
+    (solid; thick: arrays read), the network looped and every per-call solver looped
+    (dashed)."""
     import matplotlib.pyplot as plt
 
     ns = sorted(df["n"].unique())
@@ -50,13 +66,13 @@ def figure(df: pd.DataFrame, network: str) -> Any:
         sub = df[df["n"] == n]
         for (name, mode), g in sub.groupby(["solver", "mode"], sort=True):
             g = g.sort_values("k")
-            batched = mode == "batched"
+            batched = mode != "loop"
             ax.plot(
                 g["k"],
                 g["qps_per_s"],
                 "-" if batched else "--",
                 marker="o" if batched else ".",
-                lw=2.2 if batched else 1.0,
+                lw=2.2 if mode == "batched" else 1.0,
                 label=f"{name} ({mode})",
                 gid=f"solver:{name}",
             )
@@ -78,26 +94,12 @@ def write(w: Any) -> None:
     if not path.is_file():
         return
     df = read(path)
-    batched = df[df["mode"] == "batched"]
+    batched = df[df["mode"] != "loop"]
     if batched.empty:
         return
     network = str(batched["solver"].iloc[0])
     rt = ratios(df, network)
-    rows = [
-        [
-            str(r.n),
-            str(r.k),
-            f"{r.batched_qps_per_s:,.0f}",
-            f"{r.network_loop_qps_per_s:,.0f}",
-            f"{r.best_loop_solver}",
-            f"{r.best_loop_qps_per_s:,.0f}",
-            f"{r.ratio:.2f}",
-            "-" if pd.isna(r.core_qps_per_s) else f"{r.core_qps_per_s:,.0f}",
-            "-" if pd.isna(r.core_ratio) else f"{r.core_ratio:.2f}",
-            f"{r.batched_ok_share:.3f} / {r.best_loop_ok_share:.3f}",
-        ]
-        for r in rt.itertuples()
-    ]
+    rows = table_rows(rt)
     steps = int(df["steps"].iloc[0])
     w.add(
         Heading(2, "Batched solving: throughput"),
@@ -106,34 +108,24 @@ def write(w: Any) -> None:
             "first untimed), each step's K QPs solved in one call: "
             f"`{network}` by its compiled `solve_batch` (numba threads: "
             f"{int(batched['threads'].max())}), every other solver by the plain loop over "
-            "`solve`; the whole calls are timed (every Solution and the claim check "
-            "included). Compiled core: the network's `run_batch` alone (stacking and the "
-            "parallel kernel with the claim residuals, arrays out, no Solution objects). "
-            "ok: optimal and within the profile's tolerance of the reference. "
+            "`solve`. What each column times: "
+            + "; ".join(f"{_LABEL[m]}: {what}" for m, what in MODES.items())
+            + ". ok: optimal and within the profile's tolerance of the reference (from the "
+            "arrays, from the Solutions, from the best solver's Solutions). "
             f"From `{THROUGHPUT}` (`python -m bench batch`)."
         ),
         Table(
             "Throughput per n and K (QPs/s)",
-            [
-                "n",
-                "K",
-                f"{network} batched",
-                f"{network} looped",
-                "best per-call solver",
-                "its QPs/s (looped)",
-                "batched / best",
-                "compiled core",
-                "core / best",
-                "ok batched / best",
-            ],
+            list(HEADER),
             rows,
-            ["r", "r", "r", "r", "l", "r", "r", "r", "r", "r"],
+            ["r", "r", "r", "r", "r", "r", "l", "r", "r", "r", "r", "r"],
         ),
     )
     w.figure(
         figure(df, network),
         "batch_throughput",
-        "Throughput (QPs per second, whole calls) against the batch size K, one panel per "
-        f"n: `{network}` batched (solid) and every solver looping over the same QPs "
-        "(dashed).",
+        "Throughput (QPs per second) against the batch size K, one panel per n: "
+        f"`{network}` batched (solid; thick: its arrays read, thin: every Solution read "
+        "and the compiled core) and every solver looping over the same QPs (dashed: "
+        "whole calls).",
     )

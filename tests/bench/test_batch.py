@@ -42,6 +42,7 @@ def test_one_row_per_n_k_solver_mode_with_the_qps_counted(tiny):
 def batch_plan() -> list[tuple[str, str]]:
     return [
         ("projection-network", "batched"),
+        ("projection-network", "materialised"),
         ("projection-network", "core"),
         ("projection-network", "loop"),
         ("osqp", "loop"),
@@ -55,9 +56,40 @@ def test_ratio_is_batched_over_the_best_looping_solver(tiny):
     for r in rt.itertuples():
         g = df[df["k"] == r.k].set_index(["solver", "mode"])["qps_per_s"]
         assert r.best_loop_solver == "osqp"
-        assert r.ratio == pytest.approx(g["projection-network", "batched"] / g["osqp", "loop"])
+        for col, mode in (("ratio", "batched"), ("materialised_ratio", "materialised")):
+            want = g["projection-network", mode] / g["osqp", "loop"]
+            assert getattr(r, col) == pytest.approx(want)
         assert r.core_ratio == pytest.approx(g["projection-network", "core"] / g["osqp", "loop"])
-    assert "| 3 | 3 |" in (tiny / "summary.md").read_text()
+    text = (tiny / "summary.md").read_text()
+    assert "| 3 | 3 |" in text
+    assert all(f"- {mode}: {what}" in text for mode, what in batch.MODES.items())
+
+
+def test_ok_share_from_the_arrays_equals_the_one_from_the_solutions(tiny):
+    df = pd.read_csv(tiny / "throughput.csv")
+    net = df[df["solver"] == "projection-network"].set_index(["k", "mode"])["ok_share"]
+    for k in (1, 3):
+        assert net[k, "batched"] == net[k, "materialised"] > 0
+
+
+def test_ok_count_from_arrays_equals_the_one_from_solutions():
+    import numpy as np
+
+    import solvers
+    from solvers import StepQP
+
+    eps, refs = batch.episodes("scale", 3, 2, 3)
+    qps, ref = [e[1] for e in eps], [r[1] for r in refs]
+    qp = qps[0]
+    bad = StepQP(qp.G, qp.uhat, qp.A, qp.A @ (qp.ub * 10.0), qp.lb, qp.ub)  # infeasible
+    qps, ref = qps + [bad, qps[1]], ref + [None, ref[1] + 1.0]  # no reference; a wrong one
+    net = solvers.make("projection-network", "mid")
+    out = net.solve_batch(qps)
+    assert out.ok.tolist() == [True, True, False, True] and np.isnan(out.u[2]).all()
+    for tol in (net.tolerance, 1e-12, 2.0):
+        got = batch.ok_count_arrays(out, ref, tol)
+        assert got == batch.ok_count(list(out), ref, tol)
+    assert batch.ok_count_arrays(out, ref, net.tolerance) == 2
 
 
 @pytest.mark.parametrize(
@@ -109,10 +141,25 @@ def test_report_section_table_and_figure(tiny, tmp_path):
     (table,) = [b for b in w.blocks if isinstance(b, Table)]
     rt = batch.ratios(pd.read_csv(tiny / "throughput.csv"), "projection-network")
     assert [r[:2] for r in table.rows] == [["3", "1"], ["3", "3"]]
-    assert [r[6] for r in table.rows] == [f"{x:.2f}" for x in rt["ratio"]]
-    assert [r[8] for r in table.rows] == [f"{x:.2f}" for x in rt["core_ratio"]]
+    assert table.header == list(batch.HEADER)
+    assert [r[8] for r in table.rows] == [f"{x:.2f}" for x in rt["ratio"]]
+    assert [r[9] for r in table.rows] == [f"{x:.2f}" for x in rt["materialised_ratio"]]
+    assert [r[10] for r in table.rows] == [f"{x:.2f}" for x in rt["core_ratio"]]
     assert [p.name for p in w.saved] == ["batch_throughput.png", "batch_throughput.svg"]
     assert ("batch", report_batch.write, False) in SECTIONS
+
+
+def test_a_table_from_before_the_split_reads_its_batched_rows_as_materialised(tiny, tmp_path):
+    df = pd.read_csv(tiny / "throughput.csv")
+    old = df[df["mode"] != "materialised"]  # as written before: "batched" built every Solution
+    (tmp_path / "batch").mkdir()
+    old.to_csv(tmp_path / "batch" / "throughput.csv", index=False)
+    got = report_batch.read(tmp_path / "batch" / "throughput.csv")
+    assert "batched" not in set(got["mode"]) and (got["mode"] == "materialised").sum() == 2
+    w = Writer(tmp_path)
+    report_batch.write(w)
+    (table,) = [b for b in w.blocks if isinstance(b, Table)]
+    assert [r[2] for r in table.rows] == ["-", "-"]  # no arrays-read figure in such a table
 
 
 def test_no_throughput_file_no_section(tmp_path):

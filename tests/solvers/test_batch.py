@@ -9,7 +9,8 @@ import pytest
 
 import scenarios
 import solvers
-from solvers import StepQP
+from solvers import Solver, StepQP
+from solvers.batch import BatchSolutions
 from solvers.solution import Status
 
 NET = "projection-network"
@@ -99,6 +100,10 @@ def test_mixed_shapes_and_rows_fall_back_to_the_loop(paper_qps, family_episodes)
     loop = solvers.make(NET, "mid")
     _same(got, [loop.solve(q) for q in qps], 0.0, "mixed")
     assert all("batch" not in s.info for s in got)
+    # the same record type as the compiled path; no (K, n) array of mixed n
+    assert isinstance(got, BatchSolutions) and got.ok.all()
+    with pytest.raises(ValueError, match=r"BatchSolutions.u: .*\[3, 7\]"):
+        got.u
     qp = paper_qps[0]
     rows = StepQP(qp.G, qp.uhat, qp.A, qp.b, qp.lb, qp.ub, C=np.ones((1, qp.n)), d=[10.0])
     got = solvers.make(NET, "mid").solve_batch([rows, qp])
@@ -111,6 +116,7 @@ def test_base_batch_is_the_plain_loop(paper_qps, name):
     got = solvers.make(name, "mid").solve_batch(qps)
     loop = solvers.make(name, "mid")
     _same(got, [loop.solve(q) for q in qps], 0.0, name)
+    assert isinstance(got, BatchSolutions) and got.u.shape == (20, 3)
 
 
 def test_batch_items_must_be_step_qps(paper_qps):
@@ -126,5 +132,76 @@ def test_run_batch_is_the_compiled_part_and_refuses_mixed_shapes(paper_qps, fami
     want = solvers.make(NET, "mid").solve_batch(paper_qps[:5])
     assert run.u.shape == (5, 3) and run.lam.shape == (5, 2)
     assert np.array_equal(run.u, np.array([s.u for s in want]))
+    assert np.array_equal(run.u, want.u)
     with pytest.raises(ValueError, match="run_batch: needs one or more problems of one shape"):
         net.run_batch([paper_qps[0], family_episodes[0][0]])
+
+
+def _eager_equal(lazy: BatchSolutions, eager: list, tol: float, where: str) -> None:
+    """The lazily built record against Solutions built eagerly by the loop: statuses,
+    vectors, iterations, the claim decision and its marks, the duals; and its arrays
+    against its own items."""
+    _same(list(lazy), eager, tol, where)
+    for k, (a, b) in enumerate(zip(lazy, eager)):
+        assert a.iterations == b.iterations, f"{where} {k}"
+        assert a.info.get("claimed_status") == b.info.get("claimed_status"), f"{where} {k}"
+        if "claim_check" in b.info:
+            assert a.info["claim_check"] == pytest.approx(b.info["claim_check"], rel=1e-6)
+        assert a.info.get("reason") == b.info.get("reason"), f"{where} {k}"
+        assert (a.duals is None) == (b.duals is None), f"{where} {k}"
+        if b.duals is not None:
+            assert np.allclose(a.duals.box, b.duals.box, atol=1e-6, rtol=1e-6)
+    assert [s.status for s in lazy] == list(lazy.status)
+    assert lazy.ok.tolist() == [s.ok for s in lazy]
+    assert lazy.iterations.tolist() == [s.iterations for s in lazy]
+    for k, s in enumerate(lazy):
+        if s.u is None:
+            assert np.isnan(lazy.u[k]).all(), f"{where} {k}"
+        else:
+            assert np.array_equal(lazy.u[k], s.u), f"{where} {k}"
+
+
+@pytest.mark.parametrize("tol", [None, 1e-14])  # the profile's; one nothing meets
+def test_lazy_record_equals_the_eager_loop_on_case_i(tol):
+    qps = scenarios.simulate(scenarios.load("case_i"), solvers.make("reference")).qps
+    net = solvers.make(NET, "mid", warm_start=False)
+    loop = solvers.make(NET, "mid", warm_start=False)
+    if tol is not None:
+        net.tolerance = loop.tolerance = tol
+    got = net.solve_batch(qps)
+    assert isinstance(got, BatchSolutions)
+    _eager_equal(got, list(Solver.solve_batch(loop, qps)), net.tolerance, "case_i step")
+    want = Status.OPTIMAL if tol is None else Status.INACCURATE
+    assert got.mask(want).all()
+
+
+def test_lazy_record_equals_the_eager_loop_on_a_family_batch(family_episodes, paper_qps):
+    net = solvers.make(NET, "mid")
+    per_episode = [solvers.make(NET, "mid") for _ in family_episodes]
+    records = []
+    for t in range(3):
+        qps = [e[t] for e in family_episodes]
+        records.append((net.solve_batch(qps), [s.solve(q) for s, q in zip(per_episode, qps)]))
+    # read only now: each record is its call's, not overwritten by the later calls'
+    # warm start (written in place) nor by settings changed since
+    net.cfg["max_steps"] = 3
+    net.tolerance = 1e-14
+    for t, (lazy, eager) in enumerate(records):
+        _eager_equal(lazy, eager, net.tolerance, f"step {t}, episode")
+    # a failed slot: no vector, a NaN row, the reason as solve gives it
+    qp = paper_qps[10]
+    bad = StepQP(qp.G, qp.uhat, qp.A, qp.A @ (qp.ub * 10.0), qp.lb, qp.ub)
+    net = solvers.make(NET, "mid")
+    out = net.solve_batch([paper_qps[11], bad])
+    net.cfg["max_steps"] = 3
+    lone = solvers.make(NET, "mid").solve(bad)
+    assert out.ok.tolist() == [True, False] and np.isnan(out.u[1]).all()
+    assert out[1].status is lone.status and out[1].info["reason"] == lone.info["reason"]
+
+
+def test_the_first_answer_carries_the_compile_time_and_only_it(paper_qps):
+    net = solvers.make(NET, "mid")
+    out = net.solve_batch(paper_qps[:3])
+    assert "jit_compile_time" in out[0].info
+    assert "jit_compile_time" not in out[1].info
+    assert "jit_compile_time" not in net.solve(paper_qps[0]).info
