@@ -205,3 +205,13 @@ def test_the_first_answer_carries_the_compile_time_and_only_it(paper_qps):
     assert "jit_compile_time" in out[0].info
     assert "jit_compile_time" not in out[1].info
     assert "jit_compile_time" not in net.solve(paper_qps[0]).info
+
+
+def test_stack_equals_the_fields_stacked_one_by_one(family_episodes):
+    from solvers.networks import projection_batch as B
+
+    qps = [e[2] for e in family_episodes]
+    got = B.stack(qps)
+    for name, arr in zip(B.Stacked._fields, got):
+        assert np.array_equal(arr, np.array([getattr(qp, name) for qp in qps])), name
+        assert arr.flags.c_contiguous and arr.dtype == np.float64, name

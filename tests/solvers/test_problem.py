@@ -101,3 +101,21 @@ def test_dict_round_trip():
     back = StepQP.from_dict(qp.to_dict())
     for f in ("G", "uhat", "A", "b", "lb", "ub"):
         np.testing.assert_array_equal(getattr(back, f), getattr(qp, f))
+
+
+def test_the_arrays_are_views_of_one_packed_vector_kept_through_pickling():
+    import pickle
+
+    from solvers.problem import packed_slices
+
+    qp = StepQP([1.0, 2.0, 3.0], [0.1, 0.2, 0.3], [[1, 2, 3], [4, 5, 6]], [7, 8], [-1] * 3, [1] * 3)
+    for back in (qp, pickle.loads(pickle.dumps(qp))):
+        p = back.packed
+        assert p.shape == (4 * 3 + 2 + 2 * 3,) and not p.flags.writeable
+        for name, sl in packed_slices(3, 2).items():
+            arr = getattr(back, name)
+            assert np.array_equal(arr.reshape(-1), p[sl]) and np.shares_memory(arr, p)
+            assert not arr.flags.writeable and arr.flags.c_contiguous
+        assert back.A.shape == (2, 3) and np.array_equal(back.A, qp.A)
+    empty = StepQP([1.0], [0.0], np.zeros((0, 1)), [], [-1], [1])
+    assert empty.packed.size == 4 and empty.A.shape == (0, 1)
