@@ -39,7 +39,8 @@ CODE: dict[Status, int] = {s: i for i, s in enumerate(STATUSES)}
 _OBJECTS = np.empty(len(STATUSES), dtype=object)
 _OBJECTS[:] = STATUSES
 _HAS_SOLUTION = np.array([s.has_solution for s in STATUSES])
-_LIMITED = np.array([CODE[s] for s in LIMITED_FAILURES])
+# tables indexed by code, not np.isin (tens of us a call: it dominated a batch of one)
+_LIMITED = np.array([s in LIMITED_FAILURES for s in STATUSES])
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -88,7 +89,7 @@ def decide(
     out[(out == CODE[Status.OPTIMAL]) & ~kept] = CODE[Status.INACCURATE]
     if time_limit is not None:
         stopped = stopped_at_time_limit(np.asarray(solve_time, dtype=float), time_limit)
-        out[np.isin(out, _LIMITED) & stopped] = CODE[Status.TIME_LIMIT]
+        out[_LIMITED[out] & stopped] = CODE[Status.TIME_LIMIT]
     return out
 
 
@@ -257,7 +258,9 @@ class BatchSolutions(Sequence[Solution]):
 
     def mask(self, *statuses: Status) -> np.ndarray:
         """Bool (K,): the answers whose status is one of ``statuses``."""
-        return np.isin(self._codes, [CODE[Status(s)] for s in statuses])
+        table = np.zeros(len(STATUSES), dtype=bool)
+        table[[CODE[Status(s)] for s in statuses]] = True
+        return table[self._codes]
 
     @property
     def codes(self) -> np.ndarray:
