@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import operator
 from collections.abc import Callable, Iterator, Sequence
-from typing import TYPE_CHECKING, overload
+from typing import TYPE_CHECKING, NamedTuple, overload
 
 import numpy as np
 
@@ -41,6 +41,15 @@ _OBJECTS[:] = STATUSES
 _HAS_SOLUTION = np.array([s.has_solution for s in STATUSES])
 # tables indexed by code, not np.isin (tens of us a call: it dominated a batch of one)
 _LIMITED = np.array([s in LIMITED_FAILURES for s in STATUSES])
+
+
+class _Arrays(NamedTuple):
+    """A record's arrays (``BatchSolutions``' properties of the same names)."""
+
+    codes: np.ndarray
+    u: np.ndarray | None  # None: problems of mixed n
+    iterations: np.ndarray
+    solve_time: np.ndarray
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -139,7 +148,7 @@ class BatchSolutions(Sequence[Solution]):
         ``make(i)`` -> item i's ``Solution``, whose status must be ``STATUSES[codes[i]]``.
     """
 
-    __slots__ = ("_items", "_make", "_codes", "_u", "_iterations", "_solve_time", "_status")
+    __slots__ = ("_items", "_make", "_arrays", "_qps", "_status")
 
     def __init__(
         self,
@@ -149,42 +158,53 @@ class BatchSolutions(Sequence[Solution]):
         solve_time: np.ndarray,
         make: Callable[[int], Solution],
     ) -> None:
-        self._codes = _frozen(np.asarray(codes, dtype=np.int8))
-        self._u: np.ndarray | None = _frozen(u)
-        self._iterations = _frozen(np.asarray(iterations, dtype=np.int64))
-        self._solve_time = _frozen(np.asarray(solve_time, dtype=float))
+        self._arrays: _Arrays | None = _Arrays(
+            _frozen(np.asarray(codes, dtype=np.int8)),
+            _frozen(u),
+            _frozen(np.asarray(iterations, dtype=np.int64)),
+            _frozen(np.asarray(solve_time, dtype=float)),
+        )
         self._make: Callable[[int], Solution] | None = make
-        self._items: list[Solution | None] = [None] * self._codes.shape[0]
+        self._items: list[Solution | None] = [None] * self._arrays.codes.shape[0]
+        self._qps: Sequence[StepQP] = ()
         self._status: np.ndarray | None = None
 
     @classmethod
     def of(cls, qps: Sequence[StepQP], solutions: Sequence[Solution]) -> BatchSolutions:
         """The record of Solutions already made, one per problem of ``qps`` (in order);
-        its arrays are built when first read."""
+        its arrays are built when first read (a loop that times its calls pays nothing
+        for them)."""
         if len(qps) != len(solutions):
             raise ValueError(
                 f"BatchSolutions.of: {len(qps)} problems but {len(solutions)} solutions"
             )
         self = object.__new__(cls)
-        sols = list(solutions)
-        self._items = list(sols)
+        self._items = list(solutions)
         self._make = None
-        self._codes = _frozen(np.array([CODE[s.status] for s in sols], dtype=np.int8))
-        self._iterations = _frozen(
-            np.array([-1 if s.iterations is None else s.iterations for s in sols], dtype=np.int64)
-        )
-        self._solve_time = _frozen(np.array([s.solve_time for s in sols], dtype=float))
+        self._arrays = None
+        self._qps = qps
         self._status = None
-        sizes = {qp.n for qp in qps}
-        if len(sizes) > 1:
-            self._u = None  # no (K, n) array: ``u`` says why
-        else:
-            u = np.full((len(sols), sizes.pop() if sizes else 0), np.nan)
-            for i, s in enumerate(sols):
-                if s.u is not None:
-                    u[i] = s.u
-            self._u = _frozen(u)
         return self
+
+    def _get(self) -> _Arrays:
+        """The arrays (built from the Solutions on the first read of a record of ``of``)."""
+        if self._arrays is None:
+            sols = [s for s in self._items if s is not None]
+            codes = np.array([CODE[s.status] for s in sols], dtype=np.int8)
+            its = [-1 if s.iterations is None else s.iterations for s in sols]
+            times = np.array([s.solve_time for s in sols], dtype=float)
+            sizes = {qp.n for qp in self._qps}
+            u: np.ndarray | None = None  # problems of mixed n: no (K, n) array, ``u`` says why
+            if len(sizes) <= 1:
+                u = np.full((len(sols), sizes.pop() if sizes else 0), np.nan)
+                for i, s in enumerate(sols):
+                    if s.u is not None:
+                        u[i] = s.u
+                u = _frozen(u)
+            self._arrays = _Arrays(
+                _frozen(codes), u, _frozen(np.array(its, dtype=np.int64)), _frozen(times)
+            )
+        return self._arrays
 
     def __len__(self) -> int:
         return len(self._items)
@@ -223,7 +243,7 @@ class BatchSolutions(Sequence[Solution]):
     def __repr__(self) -> str:
         counts = {
             s.value: int(c)
-            for s, c in zip(STATUSES, np.bincount(self._codes, minlength=len(STATUSES)))
+            for s, c in zip(STATUSES, np.bincount(self._get().codes, minlength=len(STATUSES)))
         }
         shown = ", ".join(f"{k} {v}" for k, v in counts.items() if v)
         return f"BatchSolutions({len(self)} problems: {shown or 'none'})"
@@ -238,13 +258,14 @@ class BatchSolutions(Sequence[Solution]):
         ValueError
             When the problems differ in n (a loop over mixed shapes): read the Solutions.
         """
-        if self._u is None:
+        u = self._get().u
+        if u is None:
             sizes = sorted({s.u.size for s in self._items if s is not None and s.u is not None})
             raise ValueError(
                 "BatchSolutions.u: the problems differ in their number of variables "
                 f"(solution lengths {sizes}); read the Solutions one by one"
             )
-        return self._u
+        return u
 
     @property
     def status(self) -> np.ndarray:
@@ -253,33 +274,33 @@ class BatchSolutions(Sequence[Solution]):
         ``status == "optimal"``): ``status == Status.OPTIMAL`` is all False, since numpy
         turns the member into the string ``str()`` gives ("Status.OPTIMAL", cut)."""
         if self._status is None:
-            self._status = _frozen(_OBJECTS[self._codes])
+            self._status = _frozen(_OBJECTS[self._get().codes])
         return self._status
 
     def mask(self, *statuses: Status) -> np.ndarray:
         """Bool (K,): the answers whose status is one of ``statuses``."""
         table = np.zeros(len(STATUSES), dtype=bool)
         table[[CODE[Status(s)] for s in statuses]] = True
-        return table[self._codes]
+        return table[self._get().codes]
 
     @property
     def codes(self) -> np.ndarray:
         """The statuses as int8 codes (K,), read-only: ``STATUSES[code]`` is the status."""
-        return self._codes
+        return self._get().codes
 
     @property
     def ok(self) -> np.ndarray:
         """Bool (K,): the answer carries a solution (``optimal`` or ``inaccurate``, as
         ``Solution.ok``); exactly the rows of ``u`` that are not NaN."""
-        return has_solution(self._codes)
+        return has_solution(self._get().codes)
 
     @property
     def iterations(self) -> np.ndarray:
         """Iterations (K,), int64, read-only; -1 where the solver reported none."""
-        return self._iterations
+        return self._get().iterations
 
     @property
     def solve_time(self) -> np.ndarray:
         """Seconds (K,), read-only, as each ``Solution.solve_time`` (a batched call's
         time over K for every item)."""
-        return self._solve_time
+        return self._get().solve_time
