@@ -20,6 +20,7 @@ array handed from Python to numba costs ~0.1 us of dispatch; a read-only one mor
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -31,6 +32,19 @@ PACKED_ORDER = ("G", "uhat", "lb", "ub", "b", "A")
 def packed_size(n: int, m: int) -> int:
     """Length of ``StepQP.packed`` for n variables and m equality rows."""
     return 4 * n + m + m * n
+
+
+@lru_cache(maxsize=256)
+def packed_slices(n: int, m: int) -> dict[str, slice]:
+    """Where each field of a problem with n variables and m equality rows lies in its
+    ``StepQP.packed`` (``PACKED_ORDER``; A row-major, m n entries). The dict is shared
+    (cached): do not change it."""
+    sizes = {"G": n, "uhat": n, "lb": n, "ub": n, "b": m, "A": m * n}
+    out, start = {}, 0
+    for name in PACKED_ORDER:
+        out[name] = slice(start, start + sizes[name])
+        start += sizes[name]
+    return out
 
 
 def _as_vector(name: str, value: object, n: int | None) -> np.ndarray:
@@ -110,18 +124,12 @@ class StepQP:
         """Copy the validated arrays into one read-only ``packed`` array and make the
         fields views of it (``PACKED_ORDER``)."""
         buf = np.empty(packed_size(n, m))
-        o = 0
-        for name in PACKED_ORDER:
-            arr = arrays[name]
-            buf[o : o + arr.size] = arr.reshape(-1)
-            o += arr.size
+        where = packed_slices(n, m)
+        for name, sl in where.items():
+            buf[sl] = arrays[name].reshape(-1)
         buf.setflags(write=False)  # views taken after this are read-only too
-        o = 0
-        for name in PACKED_ORDER:
-            shape = arrays[name].shape
-            size = arrays[name].size
-            object.__setattr__(self, name, buf[o : o + size].reshape(shape))
-            o += size
+        for name, sl in where.items():
+            object.__setattr__(self, name, buf[sl].reshape(arrays[name].shape))
         object.__setattr__(self, "packed", buf)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
