@@ -178,6 +178,7 @@ def claim_residuals(q, u, tol):  # pragma: no cover - compiled
     m = (q.shape[0] - 4 * n) // (n + 1)
     return claim_residuals_into(q, u, tol, np.empty(claim_work_size(n, m)))
 
+
 #: a failed solve (``error`` / ``max_iter``) whose solve time reached this share of the
 #: solver's time limit stopped at the limit: it is reported as ``time_limit``
 TIME_LIMIT_SHARE = 0.95

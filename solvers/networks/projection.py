@@ -57,6 +57,14 @@ from .packing import pack
 
 _P_DT, _P_PRIME = K.FIELD["dt"], K.FIELD["prime"]
 _S_LAST_DT = K.S_X + K.R_LAST_DT
+#: the status code (``solvers.batch.CODE``) of each kernel outcome, as ``_solution`` maps
+#: it (a batch maps its outcome array through this table)
+_OUTCOME_CODES = np.full(
+    max(K.CONVERGED, K.MAX_STEPS, K.DIVERGED, K.BAD_SHAPE, K.INFEASIBLE) + 1, CODE[Status.ERROR]
+)
+_OUTCOME_CODES[K.CONVERGED] = CODE[Status.OPTIMAL]
+_OUTCOME_CODES[K.MAX_STEPS] = CODE[Status.MAX_ITER]
+_OUTCOME_CODES[K.INFEASIBLE] = CODE[Status.INFEASIBLE]
 
 
 class ProjectionNetwork(NetworkSolver):
@@ -389,6 +397,12 @@ class ProjectionNetwork(NetworkSolver):
         if outcome == K.MAX_STEPS:
             info["reason"] = f"not settled within max_steps={c['max_steps']}"
             return Solution(Status.MAX_ITER, iterations=steps, solve_time=solve_time, info=info)
+        if outcome == K.INFEASIBLE:
+            info["reason"] = (
+                "infeasible: the multipliers certify max |A u - b| >= "
+                f"{r[K.R_CERT]:.3g} for every u within the bounds (Farkas)"
+            )
+            return Solution(Status.INFEASIBLE, iterations=steps, solve_time=solve_time, info=info)
         if outcome == K.BAD_SHAPE:  # a bug of this adapter's, never a property of the problem
             info["reason"] = f"kernel state not made for n = {qp.n}, m = {qp.m}"
             return Solution(Status.ERROR, iterations=steps, solve_time=solve_time, info=info)
@@ -438,9 +452,10 @@ class ProjectionNetwork(NetworkSolver):
         batch = {"size": k, "time": run.time, "threads": run.threads}
         outcome, steps = run.outcome.copy(), run.steps.copy()
         res, claim, lam, u = run.res.copy(), run.claim.copy(), run.lam.copy(), run.u.copy()
-        codes = np.where(outcome == K.MAX_STEPS, CODE[Status.MAX_ITER], CODE[Status.ERROR])
-        # a non-finite vector is no solution (as Solution makes it): error
-        codes[(outcome == K.CONVERGED) & np.isfinite(u).all(axis=1)] = CODE[Status.OPTIMAL]
+        # the statuses _solution gives each outcome; a non-finite vector is no solution
+        # (as Solution makes it): error
+        codes = _OUTCOME_CODES[outcome]
+        codes[(outcome == K.CONVERGED) & ~np.isfinite(u).all(axis=1)] = CODE[Status.ERROR]
         tol, limit = self.tolerance, self.time_limit
         codes = decide(codes, claim, tol, share, limit)
         u[~has_solution(codes)] = np.nan

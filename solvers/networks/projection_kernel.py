@@ -55,6 +55,7 @@ CONVERGED = 0
 MAX_STEPS = 1
 DIVERGED = 2
 BAD_SHAPE = 3  # ``solve_packed``: the problem's length does not fit the state's n and m
+INFEASIBLE = 4  # the multipliers certify that no point of the box meets A u = b (Farkas)
 
 EULER = 0
 LINEAR_IMPLICIT = 1
@@ -69,7 +70,8 @@ R_TIME = 3  # network time elapsed (sum of accepted dt)
 R_REJECTED = 4  # rejected adaptive steps
 R_LAST_DT = 5  # the step size the adaptive scheme would try next
 R_CUTS = 6  # adaptive steps cut back by the line search (``line_search``)
-N_RES = 7
+R_CERT = 7  # INFEASIBLE: the certified lower bound on max |A u - b| over the box
+N_RES = 8
 
 
 class Settings(NamedTuple):
@@ -484,6 +486,34 @@ def line_search(q, x, L):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _infeasibility(q, x, L):  # pragma: no cover - compiled
+    """A lower bound on max |A u - b| over every u in the box, from the multipliers y =
+    lam (Farkas): ``min_box y.(A u - b) / |y|_1``, the minimum taken per variable at
+    the bound its coefficient c = A^T y points away from. Positive: no point of the box
+    meets the equalities to within it (a proof, whatever lam is); -inf where a needed
+    bound is infinite or lam is zero. On an infeasible problem the dual is unbounded and
+    lam runs off along such a y, so this turns positive after a few steps."""
+    n, m = L.n, L.m
+    oA = 4 * n + m
+    val = 0.0
+    ynorm = 0.0
+    for k in range(m):
+        val -= x[L.lam + k] * q[4 * n + k]
+        ynorm += abs(x[L.lam + k])
+    for i in range(n):
+        c = 0.0
+        for k in range(m):
+            c += q[oA + k * n + i] * x[L.lam + k]
+        if c > 0.0:
+            val += c * q[2 * n + i]
+        elif c < 0.0:
+            val += c * q[3 * n + i]
+    if not (ynorm > 0.0 and val == val) or val == -np.inf:
+        return -np.inf
+    return val / ynorm
+
+
+@njit(cache=True)
 def _implicit_step(q, x, L, h, steps, dval, settings):  # pragma: no cover - compiled
     """Linearly implicit Euler trial steps from lam (not changed) into lam2 / u2 / free2
     / r2, of size ``h``; under ADAPTIVE a step that lowers the Lyapunov function beyond
@@ -543,7 +573,9 @@ def integrate(q, x, L, settings):  # pragma: no cover - compiled
     Returns
     -------
     outcome : int
-        ``CONVERGED``, ``MAX_STEPS`` or ``DIVERGED``.
+        ``CONVERGED``, ``MAX_STEPS``, ``DIVERGED`` or ``INFEASIBLE`` (from the second
+        step on, when the multipliers certify that no point of the box meets the
+        equalities within ``tol_primal``: ``_infeasibility``, its bound in R_CERT).
     steps : int
         Evaluated steps, rejected ones included.
 
@@ -572,6 +604,7 @@ def integrate(q, x, L, settings):  # pragma: no cover - compiled
     x[R_TIME] = 0.0
     x[R_REJECTED] = 0.0
     x[R_CUTS] = 0.0
+    x[R_CERT] = 0.0
     if not _chol_solve(x, L.Mf, L.rhs, L.d, m):  # factor M once, for the explicit scheme
         return DIVERGED, 0
     h = dt
@@ -602,6 +635,11 @@ def integrate(q, x, L, settings):  # pragma: no cover - compiled
             return DIVERGED, steps
         if r_max <= settings.tol_primal and du <= settings.tol_u:
             return CONVERGED, steps
+        if steps >= 2 and r_max > settings.tol_primal:
+            cert = _infeasibility(q, x, L)
+            if cert > settings.tol_primal:
+                x[R_CERT] = cert
+                return INFEASIBLE, steps
         if steps >= settings.max_steps:
             return MAX_STEPS, steps
         if scheme == EULER:

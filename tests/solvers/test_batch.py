@@ -207,11 +207,13 @@ def test_the_first_answer_carries_the_compile_time_and_only_it(paper_qps):
     assert "jit_compile_time" not in net.solve(paper_qps[0]).info
 
 
-def test_stack_equals_the_fields_stacked_one_by_one(family_episodes):
+def test_stack_holds_each_problem_as_its_packed_row(family_episodes):
     from solvers.networks import projection_batch as B
+    from solvers.problem import packed_slices
 
     qps = [e[2] for e in family_episodes]
-    got = B.stack(qps)
-    for name, arr in zip(B.Stacked._fields, got):
-        assert np.array_equal(arr, np.array([getattr(qp, name) for qp in qps])), name
-        assert arr.flags.c_contiguous and arr.dtype == np.float64, name
+    data = B.stack(qps).data
+    assert data.shape == (len(qps), qps[0].packed.size) and data.flags.c_contiguous
+    for name, sl in packed_slices(qps[0].n, qps[0].m).items():
+        field = np.array([getattr(qp, name).reshape(-1) for qp in qps])
+        assert np.array_equal(data[:, sl], field), name

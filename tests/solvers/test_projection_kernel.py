@@ -83,3 +83,29 @@ def test_the_line_search_scheme_settles_where_the_plain_one_does() -> None:
         steps[True] += a.iterations
         steps[False] += b.iterations
     assert steps[True] <= steps[False]
+
+
+@given(st.integers(0, 2**31 - 1), st.integers(2, 8), st.floats(1.01, 5.0))
+@settings(max_examples=40, deadline=None)
+def test_an_infeasible_problem_is_reported_infeasible_with_a_true_bound(seed, n, reach):
+    """b beyond what the box reaches: the network says infeasible (no vector), alone and
+    in a batch, and its certified bound on max |A u - b| holds at random box points and
+    at the box point nearest to feasibility (the corner A's signs point to)."""
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(0.2, 2.0, n) * rng.choice([-1.0, 1.0], n)
+    best = float(np.abs(a).sum())  # max of a.u over the box [-1, 1]^n
+    qp = StepQP(
+        G=rng.uniform(0.1, 10.0, n),
+        uhat=rng.normal(0.0, 1.0, n),
+        A=a[None, :],
+        b=[reach * best],
+        lb=-np.ones(n),
+        ub=np.ones(n),
+    )
+    net = solvers.make("projection-network")
+    for sol in (net.solve(qp), net.solve_batch([qp, qp])[1]):
+        assert sol.status is solvers.Status.INFEASIBLE and sol.u is None
+        bound = float(sol.info["reason"].split(">= ")[1].split(" ")[0])
+        assert 0.0 < bound <= (reach - 1.0) * best * (1 + 1e-2)  # the true gap, to 3 digits
+        us = rng.uniform(-1.0, 1.0, (50, n))
+        assert np.all(np.abs(us @ a - qp.b[0]) >= bound * (1 - 1e-2))
