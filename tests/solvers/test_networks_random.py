@@ -89,8 +89,23 @@ def test_infeasible_problems_are_never_optimal(name: str) -> None:
     for pname, qp in infeasible_problems(seed=0):
         s.reset()
         sol = s.solve(qp)
-        assert sol.status in (solvers.Status.MAX_ITER, solvers.Status.ERROR), pname
+        failed = (solvers.Status.MAX_ITER, solvers.Status.ERROR, solvers.Status.INFEASIBLE)
+        assert sol.status in failed, pname
         assert sol.u is None
+
+
+def test_the_projection_network_proves_a_box_that_cannot_meet_the_equalities_infeasible():
+    """Its Farkas certificate (solvers/networks/projection_kernel.py): every sample whose
+    equalities lie outside the box is reported infeasible (inconsistent rows A u = b
+    themselves make M singular: diverged, an error)."""
+    s = solvers.make("projection-network")
+    seen = 0
+    for pname, qp in infeasible_problems(seed=0):
+        if "outside_box" in pname or "pinned" in pname:
+            s.reset()
+            assert s.solve(qp).status is solvers.Status.INFEASIBLE, pname
+            seen += 1
+    assert seen >= 2
 
 
 @pytest.mark.parametrize(
