@@ -23,17 +23,18 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from .flat_cholesky import chol_subst
 from .solution import Solution, Status
 
 
 @njit(cache=True)
 def claim_work_size(n: int, m: int) -> int:
     """Length of the scratch array ``claim_residuals_into`` needs (n variables, m rows)."""
-    return 3 * n + m * m + 4 * m
+    return 3 * n + m * m + 2 * m
 
 
 @njit(cache=True)
-def _multipliers(q, n, m, nfree, w, o_grad, o_state, o_N, o_y, o_z, o_x):  # pragma: no cover
+def _multipliers(q, n, m, nfree, w, o_grad, o_state, o_N, o_y, o_x):  # pragma: no cover
     """The least-squares multipliers argmin |A_R^T lam + grad_R| over the rows R of the
     free variables (all of them when none is free; grad and the bound states read from
     w at o_grad, o_state) into w[o_x:o_x + m]: Cholesky of the
@@ -72,16 +73,7 @@ def _multipliers(q, n, m, nfree, w, o_grad, o_state, o_N, o_y, o_z, o_x):  # pra
             else:
                 w[o_N + i * m + j] = acc / w[o_N + j * m + j]
     if ok:
-        for i in range(m):
-            acc = w[o_y + i]
-            for k in range(i):
-                acc -= w[o_N + i * m + k] * w[o_z + k]
-            w[o_z + i] = acc / w[o_N + i * m + i]
-        for i in range(m - 1, -1, -1):
-            acc = w[o_z + i]
-            for k in range(i + 1, m):
-                acc -= w[o_N + k * m + i] * w[o_x + k]
-            w[o_x + i] = acc / w[o_N + i * m + i]
+        chol_subst(w, o_N, o_y, o_x, m)
         return
     rows = nfree if nfree > 0 else n
     M = np.empty((rows, m))  # the rare rank-deficient case: arrays for LAPACK
@@ -108,7 +100,7 @@ def claim_residuals_into(q, u, tol, w):  # pragma: no cover - compiled
     o_grad, o_state, o_r = 0, n, 2 * n
     o_N = 3 * n
     o_y = o_N + m * m
-    o_z, o_x = o_y + m, o_y + 2 * m
+    o_x = o_y + m
     eq = 0.0
     for i in range(m):
         r = -q[4 * n + i]
@@ -135,7 +127,7 @@ def claim_residuals_into(q, u, tol, w):  # pragma: no cover - compiled
     for j in range(n):
         w[o_r + j] = w[o_grad + j]
     if m > 0:
-        _multipliers(q, n, m, nfree, w, o_grad, o_state, o_N, o_y, o_z, o_x)
+        _multipliers(q, n, m, nfree, w, o_grad, o_state, o_N, o_y, o_x)
         for j in range(n):
             for i in range(m):
                 w[o_r + j] += q[oA + i * n + j] * w[o_x + i]

@@ -49,6 +49,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from ..flat_cholesky import chol_factor, chol_subst
 from .packing import field_index
 
 CONVERGED = 0
@@ -213,39 +214,12 @@ def layout(n, m):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
-def _chol_subst(x, oL, orhs, oout, m):
-    """Solve L L^T out = rhs, L the lower Cholesky factor held in the lower triangle of
-    the m x m matrix at x[oL]; rhs at x[orhs], out at x[oout] (may be the same)."""
-    for i in range(m):
-        t = x[orhs + i]
-        for k in range(i):
-            t -= x[oL + i * m + k] * x[oout + k]
-        x[oout + i] = t / x[oL + i * m + i]
-    for i in range(m - 1, -1, -1):
-        t = x[oout + i]
-        for k in range(i + 1, m):
-            t -= x[oL + k * m + i] * x[oout + k]
-        x[oout + i] = t / x[oL + i * m + i]
-
-
-@njit(cache=True, inline="always")
 def _chol_solve(x, oK, orhs, oout, m):
     """Solve K out = rhs for the symmetric positive definite m x m K at x[oK] (overwritten
     by its Cholesky factor). Returns False if K is not numerically positive definite."""
-    for j in range(m):
-        s = x[oK + j * m + j]
-        for k in range(j):
-            s -= x[oK + j * m + k] * x[oK + j * m + k]
-        if not s > 0.0:
-            return False
-        dj = np.sqrt(s)
-        x[oK + j * m + j] = dj
-        for i in range(j + 1, m):
-            t = x[oK + i * m + j]
-            for k in range(j):
-                t -= x[oK + i * m + k] * x[oK + j * m + k]
-            x[oK + i * m + j] = t / dj
-    _chol_subst(x, oK, orhs, oout, m)
+    if not chol_factor(x, oK, m):
+        return False
+    chol_subst(x, oK, orhs, oout, m)
     return True
 
 
@@ -387,20 +361,7 @@ def _factor_pdu(x, L, delta_rel):  # pragma: no cover - compiled
     m = L.m
     for k in range(m * m):
         x[L.Kp + k] = x[L.SF + k] + delta_rel * x[L.M + k]
-    for j in range(m):
-        s = x[L.Kp + j * m + j]
-        for k in range(j):
-            s -= x[L.Kp + j * m + k] * x[L.Kp + j * m + k]
-        if not s > 0.0:
-            return False
-        dj = np.sqrt(s)
-        x[L.Kp + j * m + j] = dj
-        for i in range(j + 1, m):
-            t = x[L.Kp + i * m + j]
-            for k in range(j):
-                t -= x[L.Kp + i * m + k] * x[L.Kp + j * m + k]
-            x[L.Kp + i * m + j] = t / dj
-    return True
+    return chol_factor(x, L.Kp, m)
 
 
 @njit(cache=True)
@@ -410,7 +371,7 @@ def _predicted_du(q, x, L):  # pragma: no cover - compiled
     (``_factor_pdu``; d scratch; NaN-propagating)."""
     n, m = L.n, L.m
     oA = 4 * n + m
-    _chol_subst(x, L.Kp, L.r, L.d, m)
+    chol_subst(x, L.Kp, L.r, L.d, m)
     du = 0.0
     for i in range(n):
         if x[L.free + i] != 0.0:
@@ -644,7 +605,7 @@ def integrate(q, x, L, settings):  # pragma: no cover - compiled
             return MAX_STEPS, steps
         if scheme == EULER:
             # lam += dt M^-1 r, with M's Cholesky factor at Mf.
-            _chol_subst(x, L.Mf, L.r, L.d, m)
+            chol_subst(x, L.Mf, L.r, L.d, m)
             for k in range(m):
                 x[L.lam + k] += dt * x[L.d + k]
             dval = _output(q, x, L, L.lam, L.u, L.free, L.r)
