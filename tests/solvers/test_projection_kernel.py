@@ -103,7 +103,9 @@ def test_an_infeasible_problem_is_reported_infeasible_with_a_true_bound(seed, n,
         ub=np.ones(n),
     )
     net = solvers.make("projection-network")
-    for sol in (net.solve(qp), net.solve_batch([qp, qp])[1]):
+    batch = net.solve_batch([qp, qp])
+    assert batch.mask(solvers.Status.INFEASIBLE).all()  # the arrays say what the items say
+    for sol in (net.solve(qp), batch[1]):
         assert sol.status is solvers.Status.INFEASIBLE and sol.u is None
         bound = float(sol.info["reason"].split(">= ")[1].split(" ")[0])
         assert 0.0 < bound <= (reach - 1.0) * best * (1 + 1e-2)  # the true gap, to 3 digits
