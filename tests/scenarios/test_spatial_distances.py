@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import scenarios
@@ -17,15 +17,20 @@ point = st.tuples(coord, coord, coord)
 
 @settings(max_examples=60, deadline=None)
 @given(a=point, b=point, c=point, r=st.floats(0.01, 0.2), rho=st.floats(0.01, 0.2))
+@example(a=(0.0, 0.0, -0.5), b=(0.0, -0.75, -0.5), c=(0.0, -0.5, -0.5), r=0.125, rho=0.125)
 def test_distance_is_the_brute_force_minimum_over_the_segment(a, b, c, r, rho):
     ends = np.array([[a, b]])
     pd = pair_distances(ends, np.array([r]), np.array([[*c, rho]]))
     ts = np.linspace(0.0, 1.0, 20001)
     pts = np.array(a)[None, :] + ts[:, None] * (np.array(b) - np.array(a))[None, :]
     brute = np.linalg.norm(pts - np.array(c), axis=1).min() - r - rho
-    # a grid of 20001 points on a segment at most 3.5 m long: within 1e-8 of the minimum
+    # the grid's nearest point is within half a grid step of the true closest point, and
+    # the distance is 1-Lipschitz along the segment: brute overshoots by at most that
+    # (a linear error when c lies on the segment, e.g. a = (0, 0, -.5), b = (0, -.75, -.5),
+    # c = (0, -.5, -.5): 1.25e-5)
+    half_step = 0.5 * float(np.linalg.norm(np.array(b) - np.array(a))) / (len(ts) - 1)
     assert pd.distance[0, 0] <= brute + 1e-12
-    assert pd.distance[0, 0] >= brute - 1e-7
+    assert pd.distance[0, 0] >= brute - half_step - 1e-12
     np.testing.assert_allclose(np.linalg.norm(pd.closest[0, 0] - c) - r - rho, pd.distance[0, 0])
 
 
