@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 from typing import Any, Callable, NoReturn
 
-from .errors import UsageError
+from .errors import OptionError, UsageError
 
 PROG = "python -m bench"
 
@@ -49,7 +49,7 @@ def parse_cluster(text: str) -> int:
     """
     kind, _, n = text.partition(":")
     if kind != "local" or not n.isdigit() or int(n) < 1:
-        raise ValueError(
+        raise OptionError(
             f"expected local:N with N a positive integer (a remote cluster: --scheduler "
             f"ADDRESS), got {text!r}"
         )

@@ -31,6 +31,8 @@ import pandas as pd
 from solvers import StepQP, kkt
 from solvers.solution import Duals
 
+from .errors import OptionError, SelectionError
+
 #: Shift of the shifted geometric mean, seconds. The solves here take 1 us to 2 ms, so
 #: the shift is chosen on the microsecond scale: 10 us (qpbenchmark's shift of 10 was for
 #: times in seconds and would flatten every difference here).
@@ -146,9 +148,8 @@ def shifted_geometric_mean(times: Iterable[float], shift: float = SHIFT_S) -> fl
     if t.size == 0:
         return math.nan
     if np.any(t < 0) or not np.all(np.isfinite(t)):
-        raise ValueError(
-            "shifted_geometric_mean: times must be finite and >= 0, got "
-            f"{t[~(np.isfinite(t) & (t >= 0))][:3]}"
+        raise OptionError.must_be(
+            "shifted_geometric_mean: times", t[~(np.isfinite(t) & (t >= 0))][:3], "finite and >= 0"
         )
     return float(np.exp(np.mean(np.log(t + shift))) - shift)
 
@@ -374,7 +375,7 @@ def performance_ratios(steps: pd.DataFrame, time: str = "call_time") -> pd.DataF
     every solver of a problem none passed.
     """
     if time not in TIME_COLUMNS:
-        raise ValueError(f"performance_ratios: time must be one of {TIME_COLUMNS}, got {time!r}")
+        raise SelectionError.not_one_of("performance_ratios", "time", time, TIME_COLUMNS)
     keys = ["scenario", "profile", "mode", "step"]
     if steps.empty:
         return pd.DataFrame(columns=keys + ["solver", time, "passed", "ratio"])

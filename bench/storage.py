@@ -23,7 +23,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .errors import BenchError
+from .errors import BenchError, SchemaError, SelectionError
 
 
 class StorageError(BenchError, ValueError):
@@ -298,13 +298,15 @@ def to_table(name: str, df: pd.DataFrame) -> pa.Table:
     if name == TRAJECTORIES:
         missing = [c for c in TRAJECTORY_KEYS if c not in df.columns]
         if missing:
-            raise ValueError(f"trajectories part lacks key column(s) {missing}")
+            raise SchemaError(f"trajectories part lacks key column(s) {missing}")
         return plain_strings(pa.Table.from_pandas(df, preserve_index=False))
     schema = SCHEMAS[name]
     missing = [c for c in schema.names if c not in df.columns]
     extra = [c for c in df.columns if c not in schema.names]
     if missing or extra:
-        raise ValueError(f"{name} table: missing column(s) {missing}, unexpected column(s) {extra}")
+        raise SchemaError(
+            f"{name} table: missing column(s) {missing}, unexpected column(s) {extra}"
+        )
     return pa.Table.from_pandas(df[schema.names], schema=schema, preserve_index=False)
 
 
@@ -325,7 +327,7 @@ def plain_strings(table: pa.Table) -> pa.Table:
 def write_part(results_dir: Path, name: str, key: str, df: pd.DataFrame) -> Path:
     """Write one job's rows of table ``name`` as its part file (atomically); returns the path."""
     if name not in PART_TABLES:
-        raise ValueError(f"unknown part table {name!r}; valid: {', '.join(PART_TABLES)}")
+        raise SelectionError.unknown("part table", name, PART_TABLES)
     path = part_path(results_dir, name, key)
     table = to_table(name, df)
     meta = {**(table.schema.metadata or {}), PART_KEY: key.encode("utf-8")}
@@ -459,7 +461,7 @@ class Ledger:
 
     def add(self, row: dict[str, Any]) -> None:
         if row["outcome"] not in OUTCOMES:
-            raise ValueError(f"outcome {row['outcome']!r}; valid: {OUTCOMES}")
+            raise SchemaError(f"outcome {row['outcome']!r}; valid: {OUTCOMES}")
         self.rows = [r for r in self.rows if r["job_id"] != row["job_id"]] + [row]
         self.write()
 

@@ -39,6 +39,7 @@ import solvers
 from solvers import Solution, StepQP
 
 from . import storage
+from .errors import SelectionError
 from .judge import closed_loop_figures
 from .rows import problem_rows, run_row, step_rows, trajectory_frame
 from .scenario_api import ScenarioAPI
@@ -300,7 +301,7 @@ def run_job(
     elif job.mode == "closed_loop":
         res = run_closed_loop(job, api, scenario, seq, settings)
     else:  # resolve() validates modes; this guards direct callers
-        raise ValueError(f"unknown mode {job.mode!r}; valid: replay, closed_loop")
+        raise SelectionError.unknown("mode", job.mode, ("replay", "closed_loop"))
     res.info["job_time"] = time.perf_counter() - t0
     res.info["pid"] = os.getpid()
     res.info["load_before"], res.info["load_after"] = load_before, load_average()

@@ -28,3 +28,12 @@ class ScenarioError(ArmBenchError, ValueError):
         if len(shown) > 120:  # a 400-digit integer or a whole table: enough to find it
             shown = shown[:100] + f"... ({len(shown)} characters)"
         super().__init__(f"{path}: {key} = {shown}: expected {expected}")
+
+
+class ModelError(ScenarioError):
+    """A robot model or path built from values that cannot make one, where no file is at
+    fault (a model made in code, or from a file already checked): ``owner`` stands where
+    :class:`ScenarioError` names the file (``"PlanarArm"``, ``"PinocchioArm panda"``)."""
+
+    def __init__(self, owner: str, key: str, value: object, expected: str) -> None:
+        super().__init__(owner, key, value, expected)

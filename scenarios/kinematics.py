@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import ModelError
+
 
 @dataclass(frozen=True)
 class PlanarArm:
@@ -28,11 +30,9 @@ class PlanarArm:
 
     def __post_init__(self) -> None:
         if len(self.lengths) < 2:
-            raise ValueError(f"PlanarArm.lengths: need at least 2 links, got {len(self.lengths)}")
+            raise ModelError("PlanarArm", "lengths", self.lengths, "at least 2 links")
         if any(not np.isfinite(x) or x <= 0 for x in self.lengths):
-            raise ValueError(
-                f"PlanarArm.lengths: every length must be finite and > 0, got {self.lengths}"
-            )
+            raise ModelError("PlanarArm", "lengths", self.lengths, "every length finite and > 0")
 
     @property
     def n(self) -> int:

@@ -27,6 +27,7 @@ from .claims import (
     mark_time_limit,
     stopped_at_time_limit,
 )
+from .errors import ProblemError
 from .solution import Solution, Status
 
 if TYPE_CHECKING:
@@ -175,8 +176,8 @@ class BatchSolutions(Sequence[Solution]):
         its arrays are built when first read (a loop that times its calls pays nothing
         for them)."""
         if len(qps) != len(solutions):
-            raise ValueError(
-                f"BatchSolutions.of: {len(qps)} problems but {len(solutions)} solutions"
+            raise ProblemError(
+                "BatchSolutions.of", f"{len(qps)} problems but {len(solutions)} solutions"
             )
         self = object.__new__(cls)
         self._items = list(solutions)
@@ -261,9 +262,10 @@ class BatchSolutions(Sequence[Solution]):
         u = self._get().u
         if u is None:
             sizes = sorted({s.u.size for s in self._items if s is not None and s.u is not None})
-            raise ValueError(
-                "BatchSolutions.u: the problems differ in their number of variables "
-                f"(solution lengths {sizes}); read the Solutions one by one"
+            raise ProblemError(
+                "BatchSolutions.u",
+                "the problems differ in their number of variables "
+                f"(solution lengths {sizes}); read the Solutions one by one",
             )
         return u
 

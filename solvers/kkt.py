@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import ProblemError
 from .problem import StepQP
 from .solution import Duals, split_box
 
@@ -220,10 +221,11 @@ def _gradient_of_lagrangian(qp: StepQP, u: np.ndarray, duals: Duals) -> np.ndarr
 
 def _check_shapes(qp: StepQP, duals: Duals) -> None:
     if not duals.fits(qp.n, qp.m, qp.p):
-        raise ValueError(
-            f"Duals: shapes (eq {duals.eq.size}, lower {duals.lower.size}, upper "
+        raise ProblemError(
+            "Duals",
+            f"shapes (eq {duals.eq.size}, lower {duals.lower.size}, upper "
             f"{duals.upper.size}, rows {duals.rows.size}) do not fit a problem with "
-            f"n = {qp.n}, m = {qp.m}, p = {qp.p}"
+            f"n = {qp.n}, m = {qp.m}, p = {qp.p}",
         )
 
 

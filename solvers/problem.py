@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from .errors import ProblemError
+
 #: the fields ``StepQP.packed`` holds, in order (each of length n, b of m, A of m x n)
 PACKED_ORDER = ("G", "uhat", "lb", "ub", "b", "A")
 
@@ -50,9 +52,9 @@ def packed_slices(n: int, m: int) -> dict[str, slice]:
 def _as_vector(name: str, value: object, n: int | None) -> np.ndarray:
     arr = np.array(value, dtype=float, copy=True)
     if arr.ndim != 1:
-        raise ValueError(f"StepQP.{name}: expected a 1-D array, got shape {arr.shape}")
+        raise ProblemError(f"StepQP.{name}", f"expected a 1-D array, got shape {arr.shape}")
     if n is not None and arr.shape[0] != n:
-        raise ValueError(f"StepQP.{name}: expected length {n}, got {arr.shape[0]}")
+        raise ProblemError(f"StepQP.{name}", f"expected length {n}, got {arr.shape[0]}")
     return arr
 
 
@@ -87,13 +89,13 @@ class StepQP:
         G = _as_vector("G", self.G, None)
         n = G.shape[0]
         if n == 0:
-            raise ValueError("StepQP.G: the problem has no variables")
+            raise ProblemError("StepQP.G", "the problem has no variables")
         uhat = _as_vector("uhat", self.uhat, n)
         A = np.array(self.A, dtype=float, copy=True)
         if A.ndim == 1 and A.size == 0:
             A = A.reshape(0, n)
         if A.ndim != 2 or A.shape[1] != n:
-            raise ValueError(f"StepQP.A: expected shape (m, {n}), got {A.shape}")
+            raise ProblemError("StepQP.A", f"expected shape (m, {n}), got {A.shape}")
         b = _as_vector("b", self.b, A.shape[0])
         lb = _as_vector("lb", self.lb, n)
         ub = _as_vector("ub", self.ub, n)
@@ -101,19 +103,21 @@ class StepQP:
             bad = ~np.isfinite(arr)
             if bad.any():
                 idx = tuple(int(i) for i in np.argwhere(bad)[0])
-                raise ValueError(f"StepQP.{name}: non-finite value {arr[idx]} at index {idx}")
+                raise ProblemError(f"StepQP.{name}", f"non-finite value {arr[idx]} at index {idx}")
         for name, arr in (("lb", lb), ("ub", ub)):
             if np.isnan(arr).any():
                 i = int(np.argwhere(np.isnan(arr))[0][0])
-                raise ValueError(f"StepQP.{name}: NaN at index {i}")
+                raise ProblemError(f"StepQP.{name}", f"NaN at index {i}")
         if (G <= 0).any():
             i = int(np.argmax(G <= 0))
-            raise ValueError(f"StepQP.G: weights must be > 0, got G[{i}] = {G[i]}")
+            raise ProblemError("StepQP.G", f"weights must be > 0, got G[{i}] = {G[i]}")
         if (lb > ub).any():
             i = int(np.argmax(lb > ub))
-            raise ValueError(f"StepQP.lb: lb[{i}] = {lb[i]} > ub[{i}] = {ub[i]}")
+            raise ProblemError("StepQP.lb", f"lb[{i}] = {lb[i]} > ub[{i}] = {ub[i]}")
         if (lb == np.inf).any() or (ub == -np.inf).any():
-            raise ValueError("StepQP.lb/ub: a lower bound of +inf or upper bound of -inf is empty")
+            raise ProblemError(
+                "StepQP.lb/ub", "a lower bound of +inf or upper bound of -inf is empty"
+            )
         self._store(n, A.shape[0], {"G": G, "uhat": uhat, "lb": lb, "ub": ub, "b": b, "A": A})
         self._check_inequalities(n)
         object.__setattr__(self, "n", n)
@@ -143,18 +147,18 @@ class StepQP:
             return
         if self.C is None or self.d is None:
             missing = "C" if self.C is None else "d"
-            raise ValueError(f"StepQP.{missing}: C and d come together; {missing} is None")
+            raise ProblemError(f"StepQP.{missing}", f"C and d come together; {missing} is None")
         C = np.array(self.C, dtype=float, copy=True)
         if C.ndim == 1 and C.size == 0:
             C = C.reshape(0, n)
         if C.ndim != 2 or C.shape[1] != n:
-            raise ValueError(f"StepQP.C: expected shape (p, {n}), got {C.shape}")
+            raise ProblemError("StepQP.C", f"expected shape (p, {n}), got {C.shape}")
         d = _as_vector("d", self.d, C.shape[0])
         for name, arr in (("C", C), ("d", d)):
             bad = ~np.isfinite(arr)
             if bad.any():
                 idx = tuple(int(i) for i in np.argwhere(bad)[0])
-                raise ValueError(f"StepQP.{name}: non-finite value {arr[idx]} at index {idx}")
+                raise ProblemError(f"StepQP.{name}", f"non-finite value {arr[idx]} at index {idx}")
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
 

@@ -7,7 +7,7 @@ from importlib import metadata
 from typing import Any, Callable
 
 from .base import FAMILIES, Solver
-from .errors import SolverError
+from .errors import RegistrationError, SolverError
 from .problem import StepQP
 from .solution import Solution
 
@@ -56,12 +56,12 @@ def register(cls: type[Solver], name: str | None = None, **fixed: Any) -> type[S
     """
     key = name or cls.name
     if not key:
-        raise ValueError(f"{cls.__name__} has no name")
+        raise RegistrationError(f"{cls.__name__} has no name")
     family = getattr(cls, "family", None)
     if family is not None and family not in FAMILIES:
-        raise ValueError(f"{cls.__name__}: family {family!r} is not one of {FAMILIES}")
+        raise RegistrationError(f"{cls.__name__}: family {family!r} is not one of {FAMILIES}")
     if key in _FACTORIES:
-        raise ValueError(f"solver {key!r} registered twice")
+        raise RegistrationError(f"solver {key!r} registered twice")
     _FACTORIES[key] = (lambda **kw: cls(**fixed, **kw)) if fixed else cls
     _CLASSES[key] = cls
     _UNAVAILABLE.pop(key, None)
@@ -170,7 +170,7 @@ def names(family: str | None = None) -> list[str]:
     if family is None:
         return available()
     if family not in FAMILIES:
-        raise ValueError(f"unknown solver family {family!r}; valid: {', '.join(FAMILIES)}")
+        raise UnknownSolverError(f"unknown solver family {family!r}; valid: {', '.join(FAMILIES)}")
     return [n for n in available() if getattr(_CLASSES[n], "family", None) == family]
 
 

@@ -31,6 +31,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .errors import ProblemError
+
 _EMPTY = np.zeros(0)
 _EMPTY.setflags(write=False)
 
@@ -74,8 +76,8 @@ class Duals:
     def __init__(self, eq: Any, lower: Any, upper: Any, rows: Any) -> None:
         parts = [_vector(eq), _vector(lower), _vector(upper), _vector(rows)]
         if parts[1].size != parts[2].size:
-            raise ValueError(
-                f"Duals.lower/upper: lengths differ ({parts[1].size} vs {parts[2].size})"
+            raise ProblemError(
+                "Duals.lower/upper", f"lengths differ ({parts[1].size} vs {parts[2].size})"
             )
         self._bind(np.concatenate(parts), parts[0].size, parts[1].size, combined=False)
 
@@ -87,7 +89,7 @@ class Duals:
             cuts = [m, m + n] if combined else [m, m + n, m + 2 * n]
             names = ("eq", "z_box", "rows") if combined else _FIELDS
             name = names[int(np.searchsorted(cuts, bad, side="right"))]
-            raise ValueError(f"Duals.{name}: non-finite multiplier {data[bad]}")
+            raise ProblemError(f"Duals.{name}", f"non-finite multiplier {data[bad]}")
         data.setflags(write=False)
         object.__setattr__(self, "_data", data)
         object.__setattr__(self, "_m", m)

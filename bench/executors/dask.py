@@ -61,7 +61,7 @@ from typing import Any
 import solvers
 
 from .. import meta, storage, worker
-from ..errors import RunError
+from ..errors import OptionError, RunError
 from ..scenario_api import ScenarioAPI
 from ..sources import SourceFailed, source_frames, stored_sequence, write_source
 from ..suites import Job
@@ -114,9 +114,9 @@ class ClusterOptions:
 
     def __post_init__(self) -> None:
         if (self.local_workers is None) == (self.scheduler is None):
-            raise ValueError("give exactly one of local_workers and scheduler")
+            raise OptionError("give exactly one of local_workers and scheduler")
         if self.local_workers is not None and self.local_workers < 1:
-            raise ValueError(f"local_workers must be >= 1, got {self.local_workers}")
+            raise OptionError.must_be("local_workers", self.local_workers, ">= 1")
 
     @property
     def timing(self) -> bool:

@@ -61,6 +61,7 @@ import numpy as np
 
 import solvers
 from bench.arguments import OneLineParser
+from bench.errors import DataFileError, OptionError, SelectionError
 from solvers import Solver, StepQP
 from solvers.batch import BatchSolutions
 
@@ -118,7 +119,7 @@ def _ints(src: str, key: str, v: Any, lo: int, hi: int) -> tuple[int, ...]:
     if not items or not all(
         isinstance(x, int) and not isinstance(x, bool) and lo <= x <= hi for x in items
     ):
-        raise ValueError(f"{src}: key {key!r} must be integers in [{lo}, {hi}], got {v!r}")
+        raise DataFileError.bad_key(src, key, v, f"integers in [{lo}, {hi}]")
     return tuple(items)
 
 
@@ -135,31 +136,27 @@ def load_settings(path: Path = SETTINGS_FILE, **over: Any) -> BatchSettings:
     try:
         raw = tomllib.loads(Path(path).read_text())
     except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ValueError(f"{src}: cannot read the settings ({exc})") from None
+        raise DataFileError(f"{src}: cannot read the settings ({exc})") from None
     raw.update({k: v for k, v in over.items() if v is not None})
     fields = set(BatchSettings.__dataclass_fields__)
     unknown = sorted(set(raw) - fields)
     missing = sorted(fields - set(raw))
     if unknown or missing:
-        raise ValueError(f"{src}: unknown key(s) {unknown}, missing key(s) {missing}")
+        raise DataFileError(f"{src}: unknown key(s) {unknown}, missing key(s) {missing}")
     import scenarios
 
     if raw["family"] not in scenarios.families():
-        raise ValueError(
-            f"{src}: key 'family' must be one of {scenarios.families()}, got {raw['family']!r}"
-        )
+        raise DataFileError.bad_key(src, "family", raw["family"], f"one of {scenarios.families()}")
     available = set(solvers.available())
     names = raw["baselines"] if isinstance(raw["baselines"], list) else [raw["baselines"]]
     for key, vals in (("network", [raw["network"]]), ("baselines", names)):
         bad = [v for v in vals if v not in available]
         if bad or not vals:
-            raise ValueError(f"{src}: key {key!r}: solver(s) {bad or vals} not available here")
+            raise DataFileError(f"{src}: key {key!r}: solver(s) {bad or vals} not available here")
     from solvers.profiles import profiles
 
     if raw["profile"] not in profiles():
-        raise ValueError(
-            f"{src}: key 'profile' must be one of {sorted(profiles())}, got {raw['profile']!r}"
-        )
+        raise DataFileError.bad_key(src, "profile", raw["profile"], f"one of {sorted(profiles())}")
     workloads = _names(src, "workloads", raw["workloads"], WORKLOADS)
     arena = _names(src, "arena", raw["arena"], tuple(ARENA))
     return BatchSettings(
@@ -183,7 +180,7 @@ def _names(src: str, key: str, v: Any, valid: tuple[str, ...]) -> tuple[str, ...
     items = v if isinstance(v, list) else [v]
     bad = [x for x in items if x not in valid]
     if bad or (key == "workloads" and not items):
-        raise ValueError(f"{src}: key {key!r} must be among {list(valid)}, got {v!r}")
+        raise DataFileError.bad_key(src, key, v, f"among {list(valid)}")
     return tuple(items)
 
 
@@ -203,7 +200,7 @@ def episodes(
         refs.append([s.u for s in tr.solutions])
     steps = min([steps] + [len(q) for q in qps])
     if steps < 2:
-        raise ValueError(f"batch: {family} at n = {n} gives {steps} step(s); need 2 or more")
+        raise OptionError(f"batch: {family} at n = {n} gives {steps} step(s); need 2 or more")
     return [q[:steps] for q in qps], [r[:steps] for r in refs]
 
 
@@ -369,7 +366,7 @@ def _mode(
     if mode == "loop":
         # the base class's solve_batch (the plain loop) bound to the solver
         return (lambda qps: Solver.solve_batch(solver, qps)), ok_count, native, tol
-    raise ValueError(f"batch: mode must be one of {sorted(MODES)}, got {mode!r}")
+    raise SelectionError.not_one_of("batch", "mode", mode, sorted(MODES))
 
 
 def _answers_ok(out: Answers, refs: Sequence[np.ndarray | None], tol: float) -> int:

@@ -32,7 +32,7 @@ import numpy as np
 
 import solvers
 from bench.arguments import OneLineParser
-from bench.errors import UsageError
+from bench.errors import SelectionError, UsageError
 from solvers import StepQP
 from solvers.adapters.base import BareLoop
 from solvers.base import clock
@@ -50,7 +50,7 @@ def bare_for(name: str) -> type[BareLoop]:
     """The bare loop of library adapter ``name``."""
     loop = solvers.solver_class(name).bare_loop
     if loop is None:
-        raise ValueError(
+        raise SelectionError(
             f"overhead: no bare loop for solver {name!r} (family {solvers.family_of(name)})"
         )
     return loop

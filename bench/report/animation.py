@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..errors import OptionError
 from .figures.arm import MM, draw_obstacles, joint_positions, workspace_limits
 from .figures.style import plt
 
@@ -24,7 +25,7 @@ def frame_stride(steps: int, stride: int, max_frames: int = MAX_FRAMES) -> int:
     """Steps per frame: ``stride``, or more so that ``steps + 1`` poses fit in
     ``max_frames`` frames (the last pose is always added)."""
     if stride < 1:
-        raise ValueError(f"write_gif: stride must be >= 1, got {stride}")
+        raise OptionError.must_be("write_gif: stride", stride, ">= 1")
     return max(stride, -(-(steps + 1) // max(1, max_frames - 1)))
 
 

@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence, Union
 
+from ..errors import ReportError
+
 
 @dataclass
 class Heading:
@@ -342,7 +344,7 @@ def _inline(text: str) -> str:
 def _data_uri(path: Path) -> str:
     mime = _MIME.get(path.suffix.lower())
     if mime is None:
-        raise ValueError(f"cannot embed {path}: unknown image type {path.suffix!r}")
+        raise ReportError(f"cannot embed {path}: unknown image type {path.suffix!r}")
     return f"data:{mime};base64," + base64.b64encode(path.read_bytes()).decode("ascii")
 
 

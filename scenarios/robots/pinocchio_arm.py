@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import ModelError
 from .base import Capsules, Kinematics
 
 
@@ -46,12 +47,16 @@ class PinocchioArm:
 
         m = self.model
         if not (m.nq == m.nv == m.njoints - 1):
-            raise ValueError(
-                f"PinocchioArm {self.name}: every joint must be 1-DOF revolute "
-                f"(nq {m.nq}, nv {m.nv}, joints {m.njoints - 1})"
+            raise ModelError(
+                f"PinocchioArm {self.name}",
+                "(nq, nv, joints)",
+                (m.nq, m.nv, m.njoints - 1),
+                "equal: every joint 1-DOF revolute",
             )
         if not m.existFrame(self.ee_frame):
-            raise ValueError(f"PinocchioArm {self.name}: no frame {self.ee_frame!r}")
+            raise ModelError(
+                f"PinocchioArm {self.name}", "ee_frame", self.ee_frame, "a frame of the model"
+            )
         self._ee_id = m.getFrameId(self.ee_frame)
         self._data = m.createData()
         self._pin = pin

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ModelError
 from ..paths import LinePath
 
 KINDS = ("line", "circle")
@@ -62,13 +63,13 @@ def circle_through(
     """
     nrm = float(np.linalg.norm(normal))
     if nrm == 0:
-        raise ValueError("normal is zero")
+        raise ModelError("circle_through", "normal", normal, "a non-zero vector")
     k = normal / nrm
     c = centre + float((start - centre) @ k) * k
     r_vec = start - c
     radius = float(np.linalg.norm(r_vec))
     if radius <= 1e-9:
-        raise ValueError("the start lies on the circle's axis")
+        raise ModelError("circle_through", "start", start, "a point off the circle's axis")
     u = r_vec / radius
     return CirclePath3(c, u, np.cross(k, u), radius, omega, duration)
 

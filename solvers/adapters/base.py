@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..base import Solver
-from ..errors import UnknownSettingError
+from ..errors import ProblemError, UnknownSettingError
 from ..problem import StepQP
 
 
@@ -39,7 +39,9 @@ class BareLoop:
     def __init__(self, qps: Sequence[StepQP], solver: Solver) -> None:
         shapes = {(qp.n, qp.m) for qp in qps}
         if len(shapes) != 1:
-            raise ValueError(f"overhead: the sequence must keep one (n, m), got {sorted(shapes)}")
+            raise ProblemError(
+                "overhead", f"the sequence must keep one (n, m), got {sorted(shapes)}"
+            )
         self.settings = dict(solver.settings)
 
     def step(self, k: int) -> np.ndarray | None:  # pragma: no cover - abstract

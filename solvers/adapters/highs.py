@@ -36,7 +36,7 @@ import highspy
 import numpy as np
 
 from ..base import Solver, clock
-from ..errors import UnknownSettingError
+from ..errors import SettingError, UnknownSettingError
 from ..problem import StepQP
 from ..registry import register
 from ..solution import Duals, Solution, Status, box_duals
@@ -101,7 +101,7 @@ def _model(settings: dict[str, Any], d: dict[str, np.ndarray]) -> Any:
     h = highspy.Highs()
     for key, value in {**_FIXED, **settings}.items():
         if h.setOptionValue(key, value) != highspy.HighsStatus.kOk:
-            raise ValueError(f"highs: option {key!r} = {value!r} refused")
+            raise SettingError("highs", key, value, "a value HiGHS accepts")
     rows, n = d["block"].shape
     lp = highspy.HighsLp()
     lp.num_col_, lp.num_row_ = n, rows

@@ -15,6 +15,7 @@ from typing import Any, Callable, ClassVar
 import numpy as np
 
 from ..base import Solver, clock
+from ..errors import SettingCheckError, SettingError, UnknownSettingError
 from ..problem import StepQP
 from ..profiles import get as get_profile
 
@@ -32,33 +33,33 @@ class Setting:
 def positive_float(v: Any) -> float:
     x = float(v)
     if not (math.isfinite(x) and x > 0):
-        raise ValueError("a finite number > 0")
+        raise SettingCheckError("a finite number > 0")
     return x
 
 
 def nonnegative_float(v: Any) -> float:
     x = float(v)
     if not (math.isfinite(x) and x >= 0):
-        raise ValueError("a finite number >= 0")
+        raise SettingCheckError("a finite number >= 0")
     return x
 
 
 def positive_int(v: Any) -> int:
     if isinstance(v, bool) or int(v) != v or int(v) < 1:
-        raise ValueError("an integer >= 1")
+        raise SettingCheckError("an integer >= 1")
     return int(v)
 
 
 def boolean(v: Any) -> bool:
     if not isinstance(v, (bool, np.bool_)):
-        raise ValueError("true or false")
+        raise SettingCheckError("true or false")
     return bool(v)
 
 
 def choice(*options: str) -> Callable[[Any], str]:
     def check(v: Any) -> str:
         if v not in options:
-            raise ValueError(f"one of {', '.join(map(repr, options))}")
+            raise SettingCheckError(f"one of {', '.join(map(repr, options))}")
         return str(v)
 
     return check
@@ -75,7 +76,7 @@ def in_open_interval(lo: float, hi: float) -> Callable[[Any], float]:
     def check(v: Any) -> float:
         x = float(v)
         if not (lo < x < hi):
-            raise ValueError(f"a number strictly between {lo} and {hi}")
+            raise SettingCheckError(f"a number strictly between {lo} and {hi}")
         return x
 
     return check
@@ -133,7 +134,7 @@ class NetworkSolver(Solver):
         spec = {**COMMON_SETTINGS, **self.SETTINGS}
         unknown = sorted(set(self.settings) - set(spec))
         if unknown:
-            raise ValueError(
+            raise UnknownSettingError(
                 f"{self.name}: unknown setting(s) {unknown}; valid: {', '.join(sorted(spec))}"
             )
         cfg = NetworkSettings()
@@ -142,9 +143,7 @@ class NetworkSolver(Solver):
             try:
                 cfg[key] = s.check(value)
             except (TypeError, ValueError) as exc:
-                raise ValueError(
-                    f"{self.name}: setting {key!r} must be {exc}, got {value!r}"
-                ) from None
+                raise SettingError(self.name, key, value, str(exc)) from None
         self.cfg = cfg
         self.tol = (
             cfg["tol"]

@@ -40,6 +40,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..base import clock
+from ..errors import SettingCheckError
 from ..problem import StepQP
 from ..registry import register
 from ..solution import Solution, Status
@@ -61,7 +62,7 @@ def _z0(v: Any) -> Any:
         return "auto"
     x = float(v)
     if not math.isfinite(x) or x == 0.0:
-        raise ValueError(
+        raise SettingCheckError(
             "'auto' or a finite non-zero number (z = 0 is a fixed point of z' = -2 gamma z)"
         )
     return x

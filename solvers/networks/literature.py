@@ -38,6 +38,7 @@ from typing import Any, Callable, ClassVar
 import numpy as np
 
 from ..base import clock
+from ..errors import SettingCheckError
 from ..problem import StepQP
 from ..solution import Duals, Solution, Status
 from . import literature_kernel as K
@@ -191,7 +192,7 @@ class LiteratureNetwork(NetworkSolver):
 
 def _seed(v: Any) -> int:
     if isinstance(v, bool) or int(v) != v or int(v) < 0:
-        raise ValueError("an integer >= 0")
+        raise SettingCheckError("an integer >= 0")
     return int(v)
 
 

@@ -35,6 +35,7 @@ import numpy as np
 
 from ..base import clock
 from ..batch import CODE, BatchSolutions, decide, has_solution, settle
+from ..errors import ProblemError, SettingError
 from ..problem import StepQP
 from ..registry import register
 from ..solution import Solution, Status, deferred_duals
@@ -144,16 +145,20 @@ class ProjectionNetwork(NetworkSolver):
     def _validate(self) -> None:
         c = self.cfg
         if c["scheme"] == "adaptive" and not c["dt_min"] <= c["dt"] <= c["dt_max"]:
-            raise ValueError(
-                f"{self.name}: settings need dt_min <= dt <= dt_max, got "
-                f"dt_min={c['dt_min']}, dt={c['dt']}, dt_max={c['dt_max']}"
+            raise SettingError(
+                self.name,
+                "dt",
+                c["dt"],
+                f"within [dt_min, dt_max] = [{c['dt_min']}, {c['dt_max']}] for scheme 'adaptive'",
             )
         if c["scheme"] == "adaptive" and c["grow"] < 1.0:
-            raise ValueError(f"{self.name}: setting 'grow' must be >= 1, got {c['grow']}")
+            raise SettingError(self.name, "grow", c["grow"], ">= 1")
         if c["scheme"] == "euler" and not c["dt"] < 2.0:
-            raise ValueError(
-                f"{self.name}: setting 'dt' must be < 2 for scheme 'euler' "
-                f"(the explicit step is unstable beyond), got {c['dt']}"
+            raise SettingError(
+                self.name,
+                "dt",
+                c["dt"],
+                "< 2 for scheme 'euler' (the explicit step is unstable beyond)",
             )
         self._scheme = K.SCHEMES[c["scheme"]]
         self._packed_version = -1  # packed on the first solve (_pack)
@@ -497,9 +502,10 @@ class ProjectionNetwork(NetworkSolver):
             If the problems differ in shape or have rows ``C u <= d``.
         """
         if not qps or not B.same_shape(qps):
-            raise ValueError(
-                f"{self.name}.run_batch: needs one or more problems of one shape without "
-                "rows C u <= d (solve_batch takes any)"
+            raise ProblemError(
+                f"{self.name}.run_batch",
+                "needs one or more problems of one shape without rows C u <= d "
+                "(solve_batch takes any)",
             )
         return self._run_batch(qps)
 

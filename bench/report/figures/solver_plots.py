@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from ...errors import SelectionError
 from .style import plt
 
 US = 1e6
@@ -171,7 +172,7 @@ def group_panels_figure(
     (``data`` = ``bench.metrics.performance_ratios`` rows over every solver).
     """
     if kind not in ("ecdf", "profile"):
-        raise ValueError(f"group_panels_figure: kind {kind!r}; expected 'ecdf' or 'profile'")
+        raise SelectionError.not_one_of("group_panels_figure", "kind", kind, ["ecdf", "profile"])
     k = len(groups)
     cols = 2 if k > 1 else 1
     rows = -(-k // cols)
