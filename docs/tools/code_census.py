@@ -3,8 +3,8 @@
 Reads the shipped packages' source with ``ast`` (nothing is imported) and prints:
 import circles between modules (module-level and function-level imports alike), the
 function-level imports, contracts typed ``Any`` (parameters and attributes annotated
-``Any`` or ``api: Any``-style), bare ``raise ValueError(...)``, ``type: ignore`` comments
-and code comments that cite an issue number.
+``Any`` or ``api: Any``-style), bare ``raise ValueError(...)`` outside the ``errors``
+modules, ``type: ignore`` comments and code comments that cite an issue number.
 
     python docs/tools/code_census.py            # totals
     python docs/tools/code_census.py --detail   # every circle and place
@@ -113,6 +113,15 @@ def package_graph(mods: dict[str, Path]) -> dict[str, set[str]]:
     return {m: {t for t, _, _ in imports(m, p, known)} for m, p in mods.items()}
 
 
+def is_bare_value_error(node: ast.AST) -> bool:
+    """``raise ValueError(...)`` or ``raise ValueError``: the builtin, not one of the
+    project's classes (which the errors modules define as ValueError subclasses)."""
+    if not isinstance(node, ast.Raise) or node.exc is None:
+        return False
+    exc = node.exc.func if isinstance(node.exc, ast.Call) else node.exc
+    return isinstance(exc, ast.Name) and exc.id == "ValueError"
+
+
 def census(detail: bool) -> dict[str, int]:
     mods = modules()
     known = set(mods)
@@ -134,12 +143,7 @@ def census(detail: bool) -> dict[str, int]:
                 ann = node.annotation
             if ann is not None and ast.unparse(ann) == "Any":
                 any_params.append(f"{m}:{node.lineno}")
-            if (
-                isinstance(node, ast.Raise)
-                and isinstance(node.exc, ast.Call)
-                and isinstance(node.exc.func, ast.Name)
-                and node.exc.func.id == "ValueError"
-            ):
+            if is_bare_value_error(node) and m.rpartition(".")[2] != "errors":
                 bare_value_errors.append(f"{m}:{node.lineno}")
         for i, line in enumerate(text.splitlines(), 1):
             if "type: ignore" in line:
