@@ -29,7 +29,8 @@ _UNAVAILABLE: dict[str, str] = {}
 
 
 class UnknownSolverError(SolverError, ValueError):
-    """A solver name that is not registered, or registered but not usable here."""
+    """A solver name that is not registered, or registered but not usable here; or a
+    family name that is not one of ``FAMILIES``."""
 
 
 def register(cls: type[Solver], name: str | None = None, **fixed: Any) -> type[Solver]:
@@ -51,7 +52,7 @@ def register(cls: type[Solver], name: str | None = None, **fixed: Any) -> type[S
 
     Raises
     ------
-    ValueError
+    RegistrationError
         If the class has no name, an unknown family, or the name is taken.
     """
     key = name or cls.name
@@ -163,7 +164,7 @@ def names(family: str | None = None) -> list[str]:
 
     Raises
     ------
-    ValueError
+    UnknownSolverError
         If ``family`` is not one of ``FAMILIES``.
     """
     load_plugins()
