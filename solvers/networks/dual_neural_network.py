@@ -53,7 +53,7 @@ from ..registry import register
 from ..solution import Duals, box_duals
 from . import literature_kernel as K
 from .base import Setting
-from .literature import LiteratureNetwork, step_settings
+from .literature import EPSILON_DOC, LiteratureNetwork, step_settings
 
 
 class DualNeuralNetwork(LiteratureNetwork):
@@ -70,8 +70,7 @@ class DualNeuralNetwork(LiteratureNetwork):
         100_000,
         "epsilon",
         1.0,
-        "the design constant eps of eps dy/dt = ... (network time units); the Euler "
-        "iteration sees only h / epsilon",
+        EPSILON_DOC,
     )
     _kernel = K.dnn
 

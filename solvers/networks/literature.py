@@ -216,3 +216,10 @@ def step_settings(h: float, max_steps: int, gain: str, gain_default: float, gain
         ),
         "noise_seed": Setting(0, _seed, "seed of the noise's draws (amplitudes, phases)"),
     }
+
+
+#: the design constant of the two dual networks (``eps dy/dt = ...``), one text for both
+EPSILON_DOC = (
+    "the design constant eps of eps dy/dt = ... (network time units); the Euler "
+    "iteration sees only h / epsilon"
+)

@@ -49,7 +49,7 @@ from ..solution import Duals
 from . import literature_kernel as K
 from .base import Setting
 from .duals import projection_duals
-from .literature import LiteratureNetwork, step_settings
+from .literature import EPSILON_DOC, LiteratureNetwork, step_settings
 
 
 class SimplifiedDualNeuralNetwork(LiteratureNetwork):
@@ -66,8 +66,7 @@ class SimplifiedDualNeuralNetwork(LiteratureNetwork):
         100_000,
         "epsilon",
         1.0,
-        "the design constant eps of eps dy/dt = ... (network time units); the Euler "
-        "iteration sees only h / epsilon",
+        EPSILON_DOC,
     )
     _kernel = K.sdnn
 
