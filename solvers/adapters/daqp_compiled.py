@@ -45,6 +45,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..claims import claim_residuals_into, claim_work_size
+from ..kernel_cache import compile_notice
 
 #: the double (d) and int (i) fields of DAQPSettings this module writes: byte offsets
 SETTING_OFFSETS: dict[str, tuple[str, int]] = {
@@ -276,8 +277,6 @@ def run(
     """Solve the K stacked problems ``data`` (rows ``StepQP.packed``) in the slots ``s``;
     slot k starts from its previous answer's active set where ``warm[k]``. ``threads``:
     1 runs on the calling thread, more on numba's threads (``numba.set_num_threads``)."""
-    import numba
-
     k = data.shape[0]
     flag = np.zeros(k, dtype=np.int64)
     iters = np.zeros(k, dtype=np.int64)
@@ -285,13 +284,26 @@ def run(
     claim = np.zeros((k, 4))
     args = (data, n, m, s.H, s.f, s.A, s.bupper, s.blower, s.sense, s.lam, s.x, s.problem,
             s.result, settings, warm, tol, flag, iters, times, claim, s.work)  # fmt: skip
-    if threads <= 1:
-        solve_serial(*args)
+    kernel = solve_serial if threads <= 1 else solve_parallel
+    if not kernel.signatures:  # its first call in this process compiles it
+        loop = "serial" if kernel is solve_serial else "parallel"
+        with compile_notice(f"the daqp batch's {loop} loop over DAQP's C API", cacheable=False):
+            _call(kernel, threads, args)
     else:
-        before = numba.get_num_threads()
-        numba.set_num_threads(threads)
-        try:
-            solve_parallel(*args)
-        finally:
-            numba.set_num_threads(before)
+        _call(kernel, threads, args)
     return Run(flag, iters, times, claim, s.x, s.lam)
+
+
+def _call(kernel: Any, threads: int, args: tuple) -> None:
+    """``kernel(*args)``, on ``threads`` of numba's threads where it is the parallel loop."""
+    import numba
+
+    if kernel is solve_serial:
+        kernel(*args)
+        return
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        kernel(*args)
+    finally:
+        numba.set_num_threads(before)

@@ -15,6 +15,7 @@ from typing import Any, Callable, ClassVar
 import numpy as np
 
 from ..base import Solver, clock
+from ..kernel_cache import compile_notice
 from ..problem import StepQP
 from ..profiles import get as get_profile
 
@@ -165,7 +166,8 @@ class NetworkSolver(Solver):
         key = cls.__qualname__
         if key not in NetworkSolver._compile_times:
             t0 = clock()
-            cls._compile()
+            with compile_notice(f"{cls.name}'s kernels"):
+                cls._compile()
             NetworkSolver._compile_times[key] = clock() - t0
         return NetworkSolver._compile_times[key]
 

@@ -35,6 +35,7 @@ import numpy as np
 
 from ..base import clock
 from ..batch import CODE, BatchSolutions, decide, has_solution, settle
+from ..kernel_cache import compile_notice
 from ..problem import StepQP
 from ..registry import register
 from ..solution import Solution, Status, deferred_duals
@@ -506,7 +507,8 @@ class ProjectionNetwork(NetworkSolver):
     def _run_batch(self, qps: Sequence[StepQP]) -> B.BatchRun:
         """``run_batch`` on problems already checked (``solve_batch`` checks them once)."""
         if "batch" not in self._compiled:
-            self._compile_batch()
+            with compile_notice(f"{self.name}'s batched kernels"):
+                self._compile_batch()
             self._compiled.add("batch")
         c = self.cfg
         t0 = clock()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -45,3 +46,56 @@ def test_numba_uses_the_folder_of_this_code_unless_the_user_chose_one(tmp_path):
     assert _numba_cache_dir(env) == str(expected)
     chosen = tmp_path / "mine"
     assert _numba_cache_dir({**env, "NUMBA_CACHE_DIR": str(chosen)}) == str(chosen)
+
+
+_FIRST_MAKE = (
+    "import solvers, sys; solvers.make('simplified-dual-neural-network'); "
+    "print('made', file=sys.stderr)"
+)
+
+
+def _stderr_of_first_make(cache: Path) -> list[str]:
+    """The stderr lines of a process whose first act is to make a network (its kernels
+    compiled, or loaded from the numba cache ``cache``)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(cache)}
+    out = subprocess.run(
+        [sys.executable, "-c", _FIRST_MAKE],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    )
+    return [line for line in out.stderr.splitlines() if line.startswith("solvers: compil")]
+
+
+def test_a_cold_cache_says_it_compiles_and_how_long_a_warm_one_says_nothing(tmp_path):
+    cold = _stderr_of_first_make(tmp_path)
+    assert len(cold) == 2, cold
+    start, done = cold
+    assert start.startswith("solvers: compiling simplified-dual-neural-network's kernels")
+    assert f"once per environment; cached in {tmp_path}" in start
+    assert re.fullmatch(
+        r"solvers: compiled simplified-dual-neural-network's kernels in \d+\.\d s "
+        rf"\(once per environment; cached in {re.escape(str(tmp_path))}\)",
+        done,
+    ), done
+    assert _stderr_of_first_make(tmp_path) == []  # loaded from the cache: no line
+
+
+def test_an_uncacheable_kernel_says_it_compiles_once_per_process(capsys):
+    from numba import njit
+
+    @njit(cache=False)
+    def twice(x):
+        return 2.0 * x
+
+    with kernel_cache.compile_notice("the test's kernel", cacheable=False):
+        assert twice(1.5) == 3.0
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 2, lines
+    assert all("once per process; numba cannot cache" in line for line in lines)
+    with kernel_cache.compile_notice("the test's kernel", cacheable=False):
+        assert twice(2.5) == 5.0  # compiled already: nothing to say
+    assert capsys.readouterr().err == ""
