@@ -64,7 +64,8 @@ def _where(cacheable: bool) -> str:
         return "once per process; numba cannot cache a kernel that calls a C pointer"
     import numba
 
-    folder = numba.config.CACHE_DIR or "__pycache__ beside the sources"
+    # set by numba from NUMBA_CACHE_DIR when it is imported (configure() sets that first)
+    folder = getattr(numba.config, "CACHE_DIR", "") or "__pycache__ beside the sources"
     return f"once per environment; cached in {folder}"
 
 
