@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from solvers import kernel_cache
 
 ROOT = Path(__file__).parents[2]
@@ -99,3 +101,39 @@ def test_an_uncacheable_kernel_says_it_compiles_once_per_process(capsys):
     with kernel_cache.compile_notice("the test's kernel", cacheable=False):
         assert twice(2.5) == 5.0  # compiled already: nothing to say
     assert capsys.readouterr().err == ""
+
+
+_DAQP_TWICE = """
+import sys
+import numpy as np
+import solvers
+from solvers import StepQP
+from solvers.adapters import daqp_compiled
+if not daqp_compiled.UNAVAILABLE:
+    qp = StepQP(G=np.array([1.0, 2.0]), uhat=np.array([0.5, -0.5]), A=np.array([[1.0, 1.0]]),
+                b=np.array([0.2]), lb=np.array([-1.0, -1.0]), ub=np.array([1.0, 1.0]))
+    s = solvers.make("daqp")
+    for _ in range(2):
+        assert s.solve_batch([qp, qp]).ok.all()
+print("unavailable" if daqp_compiled.UNAVAILABLE else "available")
+"""
+
+
+def test_the_daqp_loop_says_it_compiles_once_per_process():
+    # the environment's own numba cache: the loop is compiled whatever it holds
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run(
+        [sys.executable, "-c", _DAQP_TWICE],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    )
+    if out.stdout.split()[-1] == "unavailable":
+        pytest.skip("the compiled daqp batch is unavailable here")
+    lines = [line for line in out.stderr.splitlines() if "daqp batch" in line]
+    assert len(lines) == 2, out.stderr  # the start and the end, for the first batch only
+    assert lines[0].startswith("solvers: compiling the daqp batch's serial loop")
+    assert all("once per process; numba cannot cache" in line for line in lines)
