@@ -31,6 +31,7 @@ from .claims import (
     LIMITED_FAILURES,
     claim_kept,
     claim_residuals,
+    compile_ahead,
     mark_inaccurate,
     mark_time_limit,
     stopped_at_time_limit,
@@ -115,6 +116,7 @@ class Solver(ABC):
             if "time" in k.lower() and isinstance(self.settings.get(k), (int, float))
         ]
         self.time_limit: float | None = max(times) if times else None
+        compile_ahead()  # the claim check of solve(), compiled here rather than in a solve
         self.reset()
 
     def reset(self) -> None:

@@ -314,6 +314,33 @@ def claim_residuals(q, u, tol):  # pragma: no cover - compiled
     return claim_residuals_into(q, u, tol, np.empty(claim_work_size(n, m)))
 
 
+_compiled_here = False  # compile_ahead ran in this process
+
+
+def compile_ahead() -> None:
+    """Compile ``claim_residuals`` (or load it from numba's cache) on a tiny problem, once
+    per process, with ``kernel_cache.compile_notice``'s lines when it compiles: a solver
+    calls this when it is made, so its first solve in a fresh environment does not stand
+    silent for the compilation (tens of seconds) inside a timed call."""
+    global _compiled_here
+    if _compiled_here:
+        return
+    from .kernel_cache import compile_notice
+    from .problem import StepQP
+
+    qp = StepQP(  # read-only arrays, as every StepQP: the signature real calls use
+        G=np.array([1.0, 2.0]),
+        uhat=np.array([0.5, -0.5]),
+        A=np.array([[1.0, 1.0]]),
+        b=np.array([0.2]),
+        lb=np.array([-1.0, -1.0]),
+        ub=np.array([1.0, 1.0]),
+    )
+    with compile_notice("the claim check's kernels"):
+        claim_residuals(qp.packed, np.array([0.3, -0.1]), 1e-6)
+    _compiled_here = True
+
+
 #: a failed solve (``error`` / ``max_iter``) whose solve time reached this share of the
 #: solver's time limit stopped at the limit: it is reported as ``time_limit``
 TIME_LIMIT_SHARE = 0.95

@@ -74,15 +74,12 @@ def _stderr_of_first_make(cache: Path) -> list[str]:
 
 def test_a_cold_cache_says_it_compiles_and_how_long_a_warm_one_says_nothing(tmp_path):
     cold = _stderr_of_first_make(tmp_path)
-    assert len(cold) == 2, cold
-    start, done = cold
-    assert start.startswith("solvers: compiling simplified-dual-neural-network's kernels")
-    assert f"once per environment; cached in {tmp_path}" in start
-    assert re.fullmatch(
-        r"solvers: compiled simplified-dual-neural-network's kernels in \d+\.\d s "
-        rf"\(once per environment; cached in {re.escape(str(tmp_path))}\)",
-        done,
-    ), done
+    where = f"(once per environment; cached in {tmp_path})"
+    for what in ("the claim check's kernels", "simplified-dual-neural-network's kernels"):
+        start, done = [line for line in cold if what in line]  # exactly these two
+        assert start == f"solvers: compiling {what} {where} ...", cold
+        assert re.fullmatch(rf"solvers: compiled {what} in \d+\.\d s {re.escape(where)}", done)
+    assert len(cold) == 4, cold
     assert _stderr_of_first_make(tmp_path) == []  # loaded from the cache: no line
 
 
