@@ -15,7 +15,6 @@ from typing import Any, Callable, ClassVar
 import numpy as np
 
 from ..base import Solver, clock
-from ..kernel_cache import compile_notice
 from ..problem import StepQP
 from ..profiles import get as get_profile
 
@@ -165,6 +164,8 @@ class NetworkSolver(Solver):
         compiles it, or loads it from its on-disk cache); measured once, then reused."""
         key = cls.__qualname__
         if key not in NetworkSolver._compile_times:
+            from ..kernel_cache import compile_notice
+
             t0 = clock()
             with compile_notice(f"{cls.name}'s kernels"):
                 cls._compile()

@@ -35,7 +35,6 @@ import numpy as np
 
 from ..base import clock
 from ..batch import CODE, BatchSolutions, decide, has_solution, settle
-from ..kernel_cache import compile_notice
 from ..problem import StepQP
 from ..registry import register
 from ..solution import Solution, Status, deferred_duals
@@ -507,6 +506,8 @@ class ProjectionNetwork(NetworkSolver):
     def _run_batch(self, qps: Sequence[StepQP]) -> B.BatchRun:
         """``run_batch`` on problems already checked (``solve_batch`` checks them once)."""
         if "batch" not in self._compiled:
+            from ..kernel_cache import compile_notice
+
             with compile_notice(f"{self.name}'s batched kernels"):
                 self._compile_batch()
             self._compiled.add("batch")
