@@ -163,8 +163,11 @@ class NetworkSolver(Solver):
         compiles it, or loads it from its on-disk cache); measured once, then reused."""
         key = cls.__qualname__
         if key not in NetworkSolver._compile_times:
+            from ..kernel_cache import compile_notice
+
             t0 = clock()
-            cls._compile()
+            with compile_notice(f"{cls.name}'s kernels"):
+                cls._compile()
             NetworkSolver._compile_times[key] = clock() - t0
         return NetworkSolver._compile_times[key]
 

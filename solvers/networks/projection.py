@@ -512,7 +512,10 @@ class ProjectionNetwork(NetworkSolver):
     def _run_batch(self, qps: Sequence[StepQP]) -> B.BatchRun:
         """``run_batch`` on problems already checked (``solve_batch`` checks them once)."""
         if "batch" not in self._compiled:
-            self._compile_batch()
+            from ..kernel_cache import compile_notice
+
+            with compile_notice(f"{self.name}'s batched kernels"):
+                self._compile_batch()
             self._compiled.add("batch")
         c = self.cfg
         t0 = clock()

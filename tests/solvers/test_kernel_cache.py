@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 from solvers import kernel_cache
 
@@ -45,3 +48,89 @@ def test_numba_uses_the_folder_of_this_code_unless_the_user_chose_one(tmp_path):
     assert _numba_cache_dir(env) == str(expected)
     chosen = tmp_path / "mine"
     assert _numba_cache_dir({**env, "NUMBA_CACHE_DIR": str(chosen)}) == str(chosen)
+
+
+_FIRST_MAKE = (
+    "import solvers, sys; solvers.make('simplified-dual-neural-network'); "
+    "print('made', file=sys.stderr)"
+)
+
+
+def _stderr_of_first_make(cache: Path) -> list[str]:
+    """The stderr lines of a process whose first act is to make a network (its kernels
+    compiled, or loaded from the numba cache ``cache``)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(cache)}
+    out = subprocess.run(
+        [sys.executable, "-c", _FIRST_MAKE],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    )
+    return [line for line in out.stderr.splitlines() if line.startswith("solvers: compil")]
+
+
+def test_a_cold_cache_says_it_compiles_and_how_long_a_warm_one_says_nothing(tmp_path):
+    cold = _stderr_of_first_make(tmp_path)
+    where = f"(once per environment; cached in {tmp_path})"
+    for what in ("the claim check's kernels", "simplified-dual-neural-network's kernels"):
+        start, done = [line for line in cold if what in line]  # exactly these two
+        assert start == f"solvers: compiling {what} {where} ...", cold
+        assert re.fullmatch(rf"solvers: compiled {what} in \d+\.\d s {re.escape(where)}", done)
+    assert len(cold) == 4, cold
+    assert _stderr_of_first_make(tmp_path) == []  # loaded from the cache: no line
+
+
+def test_an_uncacheable_kernel_says_it_compiles_once_per_process(capsys):
+    from numba import njit
+
+    @njit(cache=False)
+    def twice(x):
+        return 2.0 * x
+
+    with kernel_cache.compile_notice("the test's kernel", cacheable=False):
+        assert twice(1.5) == 3.0
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 2, lines
+    assert all("once per process; numba cannot cache" in line for line in lines)
+    with kernel_cache.compile_notice("the test's kernel", cacheable=False):
+        assert twice(2.5) == 5.0  # compiled already: nothing to say
+    assert capsys.readouterr().err == ""
+
+
+_DAQP_TWICE = """
+import sys
+import numpy as np
+import solvers
+from solvers import StepQP
+from solvers.adapters import daqp_compiled
+if not daqp_compiled.UNAVAILABLE:
+    qp = StepQP(G=np.array([1.0, 2.0]), uhat=np.array([0.5, -0.5]), A=np.array([[1.0, 1.0]]),
+                b=np.array([0.2]), lb=np.array([-1.0, -1.0]), ub=np.array([1.0, 1.0]))
+    s = solvers.make("daqp")
+    for _ in range(2):
+        assert s.solve_batch([qp, qp]).ok.all()
+print("unavailable" if daqp_compiled.UNAVAILABLE else "available")
+"""
+
+
+def test_the_daqp_loop_says_it_compiles_once_per_process():
+    # the environment's own numba cache: the loop is compiled whatever it holds
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run(
+        [sys.executable, "-c", _DAQP_TWICE],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    )
+    if out.stdout.split()[-1] == "unavailable":
+        pytest.skip("the compiled daqp batch is unavailable here")
+    lines = [line for line in out.stderr.splitlines() if "daqp batch" in line]
+    assert len(lines) == 2, out.stderr  # the start and the end, for the first batch only
+    assert lines[0].startswith("solvers: compiling the daqp batch's serial loop")
+    assert all("once per process; numba cannot cache" in line for line in lines)
