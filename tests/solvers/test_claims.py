@@ -26,6 +26,14 @@ HARD = hard_problems(0)
 _REF = {name: solvers.solve(qp, "reference") for name, qp in HARD}
 #: HiGHS cycles on the reproducer until its limit: tested in test_limits.py
 _SLOW = {("qpsolvers-highs", "n5_highs_cycling")}
+#: ProxQP through its own API and through qpsolvers runs its whole iteration cap (10000)
+#: on this one and stops ``max_iter`` (no claim to check), each late outer iteration
+#: slower than the last: most of this test's time. Its iterates do not depend on the cap,
+#: so a smaller cap misses only a claim made between the two caps
+_CAPPED = {
+    ("proxqp", "n7_huge_uhat_1e10"): {"max_iter": 500},
+    ("qpsolvers-proxqp", "n7_huge_uhat_1e10"): {"max_iter": 500},
+}
 
 
 def test_the_reference_solves_every_hard_problem():
@@ -39,7 +47,8 @@ def test_optimal_claims_hold_on_hard_problems(name):
     for pname, qp in HARD:
         if (name, pname) in _SLOW:
             continue
-        sol = s.solve(qp)
+        capped = _CAPPED.get((name, pname))
+        sol = (solvers.make(name, profile="mid", **capped) if capped else s).solve(qp)
         if sol.status is solvers.Status.INACCURATE and "claimed_status" in sol.info:
             assert sol.info["claim_check"]["tolerance"] == s.tolerance
         if sol.status is not solvers.Status.OPTIMAL:
