@@ -1,3 +1,5 @@
+import functools
+
 import numpy as np
 import pytest
 
@@ -12,6 +14,16 @@ def skfuzzy_system(rules):
     """The same rule base built independently with scikit-fuzzy's control API."""
     import skfuzzy as fuzz  # test-only dependency (and networkx, which skfuzzy.control needs)
     from skfuzzy import control as ctrl
+
+    class OrderedOnce(ctrl.ControlSystem):
+        """skfuzzy's system, its rules' firing order worked out once: ``rules`` hands out
+        a new ``RuleOrderGenerator`` on every access, so the order it caches (a networkx
+        walk over the rule graph, most of a ``compute``) was redone for every input. The
+        generator's own cache still follows the graph (renewed by each ``addrule``)."""
+
+        @functools.cached_property
+        def rules(self):
+            return super().rules
 
     # The input universe must contain every triangle vertex so that skfuzzy's linear
     # interpolation of the sampled membership is exact.
@@ -32,7 +44,7 @@ def skfuzzy_system(rules):
         for r in range(len(rules.input_labels))
         for c in range(len(rules.input_labels))
     ]
-    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rule_list))
+    return ctrl.ControlSystemSimulation(OrderedOnce(rule_list))
 
 
 def test_inference_matches_scikit_fuzzy_on_1000_random_inputs():
