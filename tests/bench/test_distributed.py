@@ -86,8 +86,9 @@ def test_worker_killed_mid_job_is_crashed_once_and_the_run_completes(tmp_path):
         Job("fake_a", "replay", "mid", s) for s in ("fake-exact", "fake-exit", "fake-hang")
     )
     # the limit also bounds the replay source on a fresh Dask worker, which loads the solver
-    # plug-ins first (about 2.5 s on a loaded 2-core machine): 8 s keeps a 3x margin
-    opts = RunOptions(repeats=2, warmup_steps=2, pass_budget=0.0, timeout=8.0, quiet=True)
+    # plug-ins first (about 2.5 s on a loaded 2-core machine, twice that with another test
+    # file beside it under pytest -n 2): 15 s keeps a 3x margin
+    opts = RunOptions(repeats=2, warmup_steps=2, pass_budget=0.0, timeout=15.0, quiet=True)
     with registered(FakeExact, FakeExit, FakeHang):
         r = Runner(
             tmp_path,
@@ -107,7 +108,7 @@ def test_worker_killed_mid_job_is_crashed_once_and_the_run_completes(tmp_path):
     assert outcome == {
         "fake_a/fake-exact/mid/replay": "done",
         "fake_a/fake-exit/mid/replay": "crashed",  # os._exit in the worker process
-        "fake_a/fake-hang/mid/replay": "timed_out",  # the watchdog, at the 8 s limit
+        "fake_a/fake-hang/mid/replay": "timed_out",  # the watchdog, at the 15 s limit
     }, ledger[["outcome", "message"]]
     assert not result.interrupted and result.outcomes == {"done": 1, "crashed": 1, "timed_out": 1}
     assert "died" in ledger.loc["fake_a/fake-exit/mid/replay", "message"]
