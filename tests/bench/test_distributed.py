@@ -131,7 +131,10 @@ def test_replay_sources_are_tasks_on_the_workers_once_each_side_by_side(tmp_path
     local:2; a source that raises or whose worker dies records its jobs unrun, as the
     local runner does, and the run completes."""
     names = ("fake_a", "fake_b", "fake_die", "fake_raise")
-    api = SourceProbeAPI(str(tmp_path / "sources.log"), names=names, steps=6, sleep=1.0)
+    # each worker loads the solver plug-ins before its first source starts: on a loaded
+    # machine (or beside another test file under pytest -n 2) one finished that 1.1 s
+    # after the other, and a 1 s source then ended before its twin began
+    api = SourceProbeAPI(str(tmp_path / "sources.log"), names=names, steps=6, sleep=3.0)
     jobs = sorted(Job(n, m, "mid", "fake-exact") for n in names for m in ("replay", "closed_loop"))
     opts = RunOptions(repeats=1, warmup_steps=1, pass_budget=0.0, timeout=60.0, quiet=True)
     out = tmp_path / "run"
