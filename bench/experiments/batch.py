@@ -41,7 +41,7 @@ per workload, n, K, solver, mode, threads; columns ``COLUMNS``, docs/NETWORKS.md
 7), ``summary.md`` (the tables printed, the goals) and ``meta.json`` (settings, host,
 threads, wait policy, contenders left out, versions). Written into a
 results folder's ``batch/`` (``--out RESULTS/batch``), ``bench report RESULTS`` adds its
-section (``bench.report.batch``).
+section (``bench.report.sections.batch``).
 """
 
 from __future__ import annotations

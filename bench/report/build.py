@@ -45,7 +45,6 @@ from ..errors import ReportError
 from ..results import NETWORKS, Results, pooled, read_results
 from . import (
     aggregate,
-    deadlines,
     failures,
     figures,
     findings,
@@ -55,15 +54,7 @@ from . import (
     scenario_figures,
     tables,
 )
-from . import batch as report_batch
 from . import claims as claims_mod
-from . import criteria as criteria_mod
-from . import families as report_families
-from . import formulations as formulations_mod
-from . import literature as literature_mod
-from . import motion as motion_mod
-from . import safety as safety_mod
-from . import spatial as spatial_mod
 from .animation import frame_stride, write_gif
 from .document import (
     Block,
@@ -78,6 +69,15 @@ from .document import (
 )
 from .formats import sci, us
 from .groups import GROUPS_FILE, SolverGroups, load_groups
+from .sections import batch as report_batch
+from .sections import criteria as criteria_mod
+from .sections import deadlines
+from .sections import families as report_families
+from .sections import formulations as formulations_mod
+from .sections import literature as literature_mod
+from .sections import motion as motion_mod
+from .sections import safety as safety_mod
+from .sections import spatial as spatial_mod
 from .selection import run_title, select
 
 FIGURES = "figures"
@@ -293,7 +293,7 @@ class _Writer:
 
     def motion(self) -> None:
         """Each run's largest velocity change and acceleration against the arm's limits,
-        and the redundant joint's switches (``report/motion.py``)."""
+        and the redundant joint's switches (``report/sections/motion.py``)."""
         t = motion_mod.table(self.res)
         if t is not None:
             self.add(Heading(2, "Motion quality"), Details(t.title, [t]))
@@ -472,11 +472,11 @@ class _Writer:
             )
 
     def families(self) -> None:
-        """Generated scenarios per family and size (``report/families.py``)."""
+        """Generated scenarios per family and size (``report/sections/families.py``)."""
         report_families.write(self)
 
     def formulations(self) -> None:
-        """The formulation kinds side by side (``report/formulations.py``)."""
+        """The formulation kinds side by side (``report/sections/formulations.py``)."""
         self.add(*formulations_mod.section(self.res))
 
     def claims(self) -> None:
@@ -539,8 +539,8 @@ class _Writer:
             )
 
     def fit(self) -> None:
-        """The claims under the fitted readings and their robustness (``report/fit.py``)."""
-        from . import fit as fit_mod
+        """The claims under the fitted readings and their robustness (``sections/fit.py``)."""
+        from .sections import fit as fit_mod
 
         self.add(*fit_mod.section(self.res, self.claim_list, self.verdicts, self.res.path))
 

@@ -21,10 +21,10 @@ import pandas as pd
 
 from .. import metrics
 from ..results import Results, pooled
-from . import motion
-from . import safety as safety_mod
 from .formats import us
 from .groups import EXACT, NETWORK, SolverGroups
+from .sections import motion
+from .sections import safety as safety_mod
 
 #: at most this many solvers are named in one finding; the rest are counted, with a link
 MAX_NAMED = 8
@@ -364,7 +364,7 @@ def _judged(runs: pd.DataFrame) -> tuple[str, dict[str, int], dict[str, int]]:
 
 
 def safety(res: Results, profile: str, anchor: str) -> Finding | None:
-    """Which formulation and which solver keep the arm safe (``bench.report.safety``):
+    """Which formulation and which solver keep the arm safe (``bench.report.sections.safety``):
     None unless the closed-loop runs hold a scenario under several formulations."""
     a = safety_mod.analyse(res, profile)
     if a is None:

@@ -20,7 +20,7 @@ from collections import Counter
 
 import scenarios
 import solvers
-from bench.report.literature import LITERATURE_NETWORKS, joint_drift
+from bench.report.sections.literature import LITERATURE_NETWORKS, joint_drift
 
 
 def run(scenario: str, name: str, settings: dict) -> list[str]:

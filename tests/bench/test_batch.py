@@ -1,4 +1,4 @@
-"""Batch mode (bench/experiments/batch.py) and its report section (bench/report/batch.py)."""
+"""Batch mode (bench/experiments/batch.py) and its report section (bench/report/sections/batch.py)."""
 
 from __future__ import annotations
 
@@ -10,10 +10,10 @@ import pytest
 
 from bench import cli
 from bench.experiments import batch
-from bench.report import batch as report_batch
 from bench.report import figures
 from bench.report.build import SECTIONS
 from bench.report.document import Heading, Table
+from bench.report.sections import batch as report_batch
 
 TINY = dict(n=[3], k=[1, 3], seeds=2, steps=3, baselines=["osqp"], repeats=1)
 #: the tiny run: K = 1, 16 at n = 3, 2 steps (1 timed), both workloads, the daqp compiled

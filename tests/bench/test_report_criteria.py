@@ -7,8 +7,8 @@ from types import SimpleNamespace
 
 import pandas as pd
 
-from bench.report import criteria
 from bench.report.document import Table, to_markdown
+from bench.report.sections import criteria
 
 
 def _steps() -> pd.DataFrame:

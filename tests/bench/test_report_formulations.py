@@ -11,8 +11,8 @@ import pytest
 
 import solvers
 from bench import storage
-from bench.report import formulations
 from bench.report.document import to_markdown
+from bench.report.sections import formulations
 from bench.results import read_results
 from bench.rows import job_row, problem_rows, run_row
 from bench.suites import Job

@@ -17,9 +17,10 @@ import pytest
 
 import scenarios
 from bench.errors import DataFileError
-from bench.report import build, literature
+from bench.report import build
 from bench.report.document import Block, Heading, Table
-from bench.report.literature import LitClaim
+from bench.report.sections import literature
+from bench.report.sections.literature import LitClaim
 from bench.results import read_results
 
 REPO = Path(__file__).resolve().parents[2]

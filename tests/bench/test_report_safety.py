@@ -12,8 +12,9 @@ import pytest
 
 import solvers
 from bench import storage
-from bench.report import findings, safety
+from bench.report import findings
 from bench.report.document import to_markdown
+from bench.report.sections import safety
 from bench.results import read_results
 from bench.rows import job_row, problem_rows, run_row
 from bench.suites import Job

@@ -12,8 +12,9 @@ import pytest
 
 from bench import cli, report
 from bench.errors import ReportError
-from bench.report import build, figures, spatial
+from bench.report import build, figures
 from bench.report.document import Block, Figure, Html, to_html, to_markdown
+from bench.report.sections import spatial
 from bench.results import read_results
 
 from .report_runs import fast_solvers, small_run

@@ -13,7 +13,7 @@ import pytest
 
 import scenarios
 import solvers
-from bench.report.literature import joint_drift
+from bench.report.sections.literature import joint_drift
 from scenarios.config import LITERATURE_DIR
 from scenarios.formulation import MAX_DRIFT_FREE_GAIN, drift_free
 from scenarios.spatial import step_model

@@ -9,7 +9,8 @@ import pandas as pd
 import pytest
 
 from bench import report, results
-from bench.report import build, claims, findings, groups, motion
+from bench.report import build, claims, findings, groups
+from bench.report.sections import motion
 
 from ..report_runs import copy_run, read_part, write_part
 

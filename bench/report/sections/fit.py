@@ -15,9 +15,9 @@ from typing import Any
 
 import pandas as pd
 
-from ..fit.fitted import FITTED_FILE, judge, load_fitted
-from .claims import Claim, Verdict
-from .document import Block, Heading, Para, Table
+from ...fit.fitted import FITTED_FILE, judge, load_fitted
+from ..claims import Claim, Verdict
+from ..document import Block, Heading, Para, Table
 
 #: where ``section`` looks for robustness tables, below the results folder
 FIT_DIR = "fit"
@@ -33,7 +33,7 @@ def _simulated(name: str) -> pd.DataFrame | None:
     import solvers
     from scenarios.catalog import content_sha256
 
-    from ..fit.search import lean_frame
+    from ...fit.search import lean_frame
 
     try:
         key = (name, content_sha256(name))

@@ -14,8 +14,8 @@ from typing import Any
 
 import pandas as pd
 
-from ..errors import ReportError
-from ..experiments.batch import (
+from ...errors import ReportError
+from ...experiments.batch import (
     COLUMNS,
     GOALS_HEADER,
     HEADER,
@@ -27,7 +27,7 @@ from ..experiments.batch import (
     table_rows,
     with_defaults,
 )
-from .document import Heading, Para, Table
+from ..document import Heading, Para, Table
 
 #: where the section looks inside a results folder
 THROUGHPUT = Path("batch") / "throughput.csv"

@@ -23,10 +23,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..qpb_criterion import thresholds
-from ..results import Results
-from .document import Block, Heading, Para, Table
-from .formats import NA, count, pct, sci
+from ...qpb_criterion import thresholds
+from ...results import Results
+from ..document import Block, Heading, Para, Table
+from ..formats import NA, count, pct, sci
 
 #: the most disagreeing steps listed, half per direction (the counts of all are given)
 MAX_LISTED = 40

@@ -21,12 +21,12 @@ from typing import Any, Callable, Protocol
 import numpy as np
 import pandas as pd
 
-from ..errors import DataFileError
-from ..results import SOURCE, Results
-from .document import Block, Heading, Para, Table
-from .formats import iters, pct, us
+from ...errors import DataFileError
+from ...results import SOURCE, Results
+from ..document import Block, Heading, Para, Table
+from ..formats import iters, pct, us
 
-CLAIMS_FILE = Path(__file__).with_name("literature_claims.toml")
+CLAIMS_FILE = Path(__file__).parents[1] / "literature_claims.toml"
 #: each kind's parameters: (required, optional), with their types; anything else is refused
 PARAMS: dict[str, tuple[dict[str, type], dict[str, type]]] = {
     "tracking": ({"max_error_mm": float}, {}),

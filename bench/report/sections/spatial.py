@@ -17,12 +17,12 @@ from typing import Any, Protocol, Sequence
 import numpy as np
 import pandas as pd
 
-from ..errors import ReportError
-from ..results import Results
-from .animation import frame_stride
-from .document import Block, Heading, Html, Para, Table
-from .figures import arm3d
-from .formats import mm
+from ...errors import ReportError
+from ...results import Results
+from ..animation import frame_stride
+from ..document import Block, Heading, Html, Para, Table
+from ..figures import arm3d
+from ..formats import mm
 
 #: most poses one interactive view embeds (about 170 bytes each for a 7-link arm); beyond
 #: it the view takes every k-th instant (``animation.frame_stride``)

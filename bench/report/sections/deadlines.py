@@ -12,15 +12,15 @@ from typing import TYPE_CHECKING
 
 import pandas as pd
 
-from .. import metrics
-from ..results import Results
-from .document import Heading, Para, Table
-from .formats import pct, us
-from .selection import run_title
+from ... import metrics
+from ...results import Results
+from ..document import Heading, Para, Table
+from ..formats import pct, us
+from ..selection import run_title
 
 if TYPE_CHECKING:
-    from .build import _Writer
-    from .groups import SolverGroups
+    from ..build import _Writer
+    from ..groups import SolverGroups
 
 ANCHOR = "deadlines"
 
@@ -100,8 +100,8 @@ def fastest_within(
     call p50) that passes every replay step at n and whose call p99 is within the deadline,
     as its pooled summary row (``findings.replay_by_solver``: times in s), None when no
     solver does. The exact solver is the yardstick, not a contender."""
-    from .findings import replay_by_solver
-    from .groups import EXACT
+    from ..findings import replay_by_solver
+    from ..groups import EXACT
 
     st = res.steps[(res.steps["mode"] == "replay") & (res.steps["profile"] == profile)]
     if st.empty:

@@ -29,9 +29,9 @@ import pandas as pd
 
 from scenarios import FORMULATIONS as KINDS
 
-from ..results import Results
-from .document import Block, Heading, Para, Table
-from .formats import NA, count, mm, pct, ratio, us
+from ...results import Results
+from ..document import Block, Heading, Para, Table
+from ..formats import NA, count, mm, pct, ratio, us
 
 #: the kind a scenario has when meta.json records none (results from before the axis)
 DEFAULT_KIND = "fuzzy_weighting"

@@ -27,10 +27,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..errors import ReportError
-from ..results import Results
-from .document import Block, Heading, Para, Table
-from .formats import NA, mm, pct, us
+from ...errors import ReportError
+from ...results import Results
+from ..document import Block, Heading, Para, Table
+from ..formats import NA, mm, pct, us
 from .formulations import kind_of
 
 #: the path-error goal where the free twin clears every obstacle by d_s (m)

@@ -22,10 +22,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .. import storage
-from ..results import NETWORKS, Results
-from .document import Heading, Para, Table
-from .formats import pct, us
+from ... import storage
+from ...results import NETWORKS, Results
+from ..document import Heading, Para, Table
+from ..formats import pct, us
 
 NAME = re.compile(r"^(?P<family>.+?)(?:-n(?P<n>\d+))?-s(?P<seed>\d+)(?:-o\w+)?$")
 HIGHLIGHT = 6  # fastest solvers drawn in colour in the vs-n figures, besides the networks

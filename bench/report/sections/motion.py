@@ -24,10 +24,10 @@ import re
 import numpy as np
 import pandas as pd
 
-from ..errors import ReportError
-from ..results import Results
-from .document import Table
-from .formats import NA
+from ...errors import ReportError
+from ...results import Results
+from ..document import Table
+from ..formats import NA
 
 #: relative excess over a limit that still counts as within it (stored rounding)
 SLACK = 1e-6
