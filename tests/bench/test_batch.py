@@ -1,4 +1,4 @@
-"""Batch mode (bench/experiments/batch.py) and its report section (bench/report/sections/batch.py)."""
+"""Batch mode (bench/experiments/batch.py) and its report section (report/sections/batch.py)."""
 
 from __future__ import annotations
 
@@ -234,7 +234,7 @@ def test_report_section_table_and_figure(tiny, tmp_path):
     (tmp_path / "batch").mkdir()
     (tmp_path / "batch" / "throughput.csv").write_bytes((tiny / "throughput.csv").read_bytes())
     w = Writer(tmp_path)
-    report_batch.write(w)
+    report_batch.section(w)
     heads = [b for b in w.blocks if isinstance(b, Heading)]
     assert [h.text for h in heads] == ["Batched solving: throughput"]
     table, arena, goals = [b for b in w.blocks if isinstance(b, Table)]
@@ -251,7 +251,7 @@ def test_report_section_table_and_figure(tiny, tmp_path):
     assert "daqp compiled x2" in arena.header and "casadi-qrqp map x2" in arena.header
     assert goals.rows == batch.goal_rows(batch.goals(df, "projection-network", 2))
     assert [p.name for p in w.saved] == ["batch_throughput.png", "batch_throughput.svg"]
-    assert ("batch", report_batch.write, False) in SECTIONS
+    assert ("batch", report_batch.section, False) in SECTIONS
 
 
 def test_a_table_from_before_the_split_reads_its_batched_rows_as_materialised(tiny, tmp_path):
@@ -263,7 +263,7 @@ def test_a_table_from_before_the_split_reads_its_batched_rows_as_materialised(ti
     assert "batched" not in set(got["mode"])
     assert (got["mode"] == "materialised").sum() == (df["mode"] == "batched").sum()
     w = Writer(tmp_path)
-    report_batch.write(w)
+    report_batch.section(w)
     table = [b for b in w.blocks if isinstance(b, Table)][0]
     # no arrays-read figure in such a table
     assert [r[3] for r in table.rows] == ["-"] * len(table.rows)
@@ -279,14 +279,14 @@ def test_a_table_from_before_the_arena_reads_as_one_lockstep_workload(tiny, tmp_
     got = report_batch.read(tmp_path / "batch" / "throughput.csv")
     assert set(got["workload"]) == {"lockstep"} and set(got["wait_policy"]) == {"unrecorded"}
     w = Writer(tmp_path)
-    report_batch.write(w)
+    report_batch.section(w)
     table = [b for b in w.blocks if isinstance(b, Table)][0]
     assert [r[:3] for r in table.rows] == [["lockstep", "3", str(k)] for k in KS]
 
 
 def test_no_throughput_file_no_section(tmp_path):
     w = Writer(tmp_path)
-    report_batch.write(w)
+    report_batch.section(w)
     assert w.blocks == [] and w.saved == []
 
 

@@ -12,8 +12,9 @@ import pytest
 
 from bench import cli, report, results, storage
 from bench.errors import ReportError
-from bench.report import build, claims
+from bench.report import claims
 from bench.report import tables as report_tables
+from bench.report.sections import headline, sweep
 
 from .report_runs import copy_run, fast_solvers, small_run
 
@@ -262,12 +263,12 @@ def test_work_precision_file_is_found_and_read_as_curves(tmp_path):
     wp.to_csv(tmp_path / "work_precision" / "summary.csv", index=False)
     found = report.find_work_precision(tmp_path)
     assert found == tmp_path / "work_precision" / "summary.csv"
-    curves = build.work_precision_curves(report.read_work_precision(found))
+    curves = headline.work_precision_curves(report.read_work_precision(found))
     # one curve per (solver, config); a level most problems did not reach is left out
     assert list(curves["label"]) == ["lagrangian dt=1e-3"] * 2 + ["lagrangian-mdmm dt=1e-3"]
     assert list(curves["time_s"]) == pytest.approx([1e-5, 1e-4, 2e-5])
     assert list(curves["error"]) == [1e-3, 1e-6, 1e-3]
-    t = build.generic_table("wp", wp)
+    t = sweep.generic_table("wp", wp)
     assert t.header == list(wp.columns) and len(t.rows) == 4 and t.rows[0][4] == "0.001"
     wp.drop(columns=["us_med"]).to_csv(tmp_path / "other.csv", index=False)
     with pytest.raises(ReportError, match="no column.s. us_med"):

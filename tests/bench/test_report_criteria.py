@@ -82,7 +82,7 @@ def test_rates_count_each_step_once_and_leave_unjudged_steps_out():
 
 
 def test_the_section_lists_each_direction_of_disagreement():
-    blocks = criteria.section(SimpleNamespace(steps=_steps()))
+    blocks = criteria.blocks(SimpleNamespace(steps=_steps()))
     tables = [b for b in blocks if isinstance(b, Table)]
     assert len(tables) == 3  # rates, only-qpb, only-ref
     assert "1 of 1 listed" in tables[1].title and tables[1].rows[0][1] == "a"
@@ -94,4 +94,4 @@ def test_the_section_lists_each_direction_of_disagreement():
 
 def test_results_without_the_column_get_no_section():
     steps = _steps().drop(columns=["qpb_success"])
-    assert criteria.section(SimpleNamespace(steps=steps)) == []
+    assert criteria.blocks(SimpleNamespace(steps=steps)) == []

@@ -122,7 +122,7 @@ def test_closed_loop_figures_per_solver_and_formulation(folder):
     assert cl.loc[("a", "fuzzy_weighting"), "smoothness"] == pytest.approx(0.1)
     assert cl.loc[("b", "fuzzy_weighting"), "collisions"] == 2
     assert cl.loc[("a", "fuzzy_weighting"), "p50_time"] == pytest.approx(20e-6)
-    md = to_markdown(formulations.section(res))
+    md = to_markdown(formulations.blocks(res))
     # overview: under fuzzy_weighting 1 of 2 solvers collision-free, 2 collision steps,
     # least clearance -2 mm; under the damper both free, 1 solver with fallbacks
     assert "| s | fuzzy_weighting | 2 | 1 | 2 | 1 | -2.000 |" in md
@@ -132,7 +132,7 @@ def test_closed_loop_figures_per_solver_and_formulation(folder):
 
 def test_replay_success_p50_and_the_cost_of_the_rows(folder):
     res = read_results(folder)
-    md = to_markdown(formulations.section(res))
+    md = to_markdown(formulations.blocks(res))
     # a: p50 20 us without rows, 40 us with: ratio 2.00; b: 2 of 3 pass, p50 5 vs 7 us
     assert "| a | 100.0% | 20.0 | 100.0% | 40.0 | 2.00 |" in md
     assert "| b | 66.7% | 5.0 | 66.7% | 7.0 | 1.40 |" in md
@@ -143,4 +143,4 @@ def test_no_axis_no_section(folder):
     res.meta["scenarios"] = {"s": {"formulation": "fuzzy_weighting"}}
     res.runs = res.runs[res.runs["scenario"] == "s"]
     res.jobs = res.jobs[res.jobs["scenario"] == "s"]
-    assert formulations.section(res) == []
+    assert formulations.blocks(res) == []

@@ -186,7 +186,7 @@ def test_the_safety_finding_comes_first_and_says_it(folder, monkeypatch):
     assert f.values["kinds"][SOFT]["all_clear"] == ["reference"]
     assert f.values["refusals"]["x"] == (4, 1)
     assert "x 1" in f.text and "`fuzzy_weighting`: the reference finishes 50.0% (1/2)" in f.text
-    md = to_markdown(safety.section(*safety.analyse(res, "mid", {"case_i": 0.02})))
+    md = to_markdown(safety.blocks(*safety.analyse(res, "mid", {"case_i": 0.02})))
     assert (
         "| `velocity_damper+soft` | x | 50.0% (1/2) | -1.000 | 4.700 | 9.000 | 4 | 1 | 7.0 |" in md
     )

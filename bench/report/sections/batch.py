@@ -28,6 +28,7 @@ from ...experiments.batch import (
     with_defaults,
 )
 from ..document import Heading, Para, Table
+from ..writer import Writer
 
 #: where the section looks inside a results folder
 THROUGHPUT = Path("batch") / "throughput.csv"
@@ -104,8 +105,8 @@ def figure(df: pd.DataFrame, network: str) -> Any:
     return fig
 
 
-def write(w: Any) -> None:
-    """Add the section to the report writer ``w`` (``build._Writer``) when its results
+def section(w: Writer) -> None:
+    """Add the section to the report writer ``w`` when its results
     folder holds ``batch/throughput.csv``."""
     path = Path(w.res.path) / THROUGHPUT
     if not path.is_file():

@@ -27,6 +27,7 @@ from ...qpb_criterion import thresholds
 from ...results import Results
 from ..document import Block, Heading, Para, Table
 from ..formats import NA, count, pct, sci
+from ..writer import Writer
 
 #: the most disagreeing steps listed, half per direction (the counts of all are given)
 MAX_LISTED = 40
@@ -103,7 +104,7 @@ def _verdict(v: Any) -> str:
     return NA if v is None or (isinstance(v, float) and np.isnan(v)) else ("pass" if v else "fail")
 
 
-def section(res: Results) -> list[Block]:
+def blocks(res: Results) -> list[Block]:
     """The section's blocks (empty for results without the ``qpb_success`` column)."""
     steps = res.steps
     if steps.empty or "qpb_success" not in steps or steps["qpb_success"].isna().all():
@@ -216,6 +217,6 @@ def _disagreement_table(listed: pd.DataFrame, title: str) -> Table:
     )
 
 
-def build(w: Any) -> None:
+def section(w: Writer) -> None:
     """The section's builder for ``bench.report.build.SECTIONS`` (``w``: the writer)."""
-    w.add(*section(w.res))
+    w.add(*blocks(w.res))

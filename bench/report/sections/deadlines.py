@@ -17,9 +17,9 @@ from ...results import Results
 from ..document import Heading, Para, Table
 from ..formats import pct, us
 from ..selection import run_title
+from ..writer import Writer
 
 if TYPE_CHECKING:
-    from ..build import _Writer
     from ..groups import SolverGroups
 
 ANCHOR = "deadlines"
@@ -73,7 +73,7 @@ def table(res: Results, profile: str, anchor: str) -> Table | None:
     )
 
 
-def section(w: "_Writer") -> None:
+def section(w: Writer) -> None:
     """The report section after the solvers at a glance (``build.SECTIONS``)."""
     tables = [
         table(w.res, p, ANCHOR if i == 0 else f"{ANCHOR}-{p}") for i, p in enumerate(w.res.profiles)

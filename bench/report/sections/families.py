@@ -26,6 +26,7 @@ from ... import storage
 from ...results import NETWORKS, Results
 from ..document import Heading, Para, Table
 from ..formats import pct, us
+from ..writer import Writer
 
 NAME = re.compile(r"^(?P<family>.+?)(?:-n(?P<n>\d+))?-s(?P<seed>\d+)(?:-o\w+)?$")
 HIGHLIGHT = 6  # fastest solvers drawn in colour in the vs-n figures, besides the networks
@@ -123,19 +124,13 @@ def closed_loop_by_n(res: Results, info: pd.DataFrame) -> pd.DataFrame:
     return runs.groupby(["family", "n", "solver"], observed=True)["clean"].mean().reset_index()
 
 
-def write(w: Any) -> set[str]:
-    """Add the families section to report writer ``w`` (``add``, ``figure``, ``res``,
-    ``styles``); nothing when the run has no generated scenario.
-
-    Returns
-    -------
-    set of str
-        The generated scenarios it covered (the report gives them no per-case section).
-    """
+def section(w: Writer) -> None:
+    """Add the families section to report writer ``w``; nothing when the run has no
+    generated scenario."""
     res: Results = w.res
     info = scenario_info(res)
     if info.empty:
-        return set()
+        return
     w.add(
         Heading(2, "Scenario families"),
         Para(
@@ -191,10 +186,9 @@ def write(w: Any) -> set[str]:
         )
     _figures(w, table, clean)
     _difficulty(w, res, info)
-    return set(info["scenario"])
 
 
-def _figures(w: Any, table: pd.DataFrame, clean: pd.DataFrame) -> None:
+def _figures(w: Writer, table: pd.DataFrame, clean: pd.DataFrame) -> None:
     import matplotlib.pyplot as plt
 
     for family, t in table.groupby("family"):
@@ -235,7 +229,7 @@ def _figures(w: Any, table: pd.DataFrame, clean: pd.DataFrame) -> None:
         plt.close(fig)
 
 
-def _difficulty(w: Any, res: Results, info: pd.DataFrame) -> None:
+def _difficulty(w: Writer, res: Results, info: pd.DataFrame) -> None:
     d = difficulty(res)
     if d.empty:
         return
@@ -303,4 +297,4 @@ def _difficulty(w: Any, res: Results, info: pd.DataFrame) -> None:
     )
 
 
-__all__ = ["by_n", "closed_loop_by_n", "difficulty", "scenario_info", "write"]
+__all__ = ["by_n", "closed_loop_by_n", "difficulty", "scenario_info", "section"]

@@ -18,6 +18,7 @@ import pandas as pd
 from ...fit.fitted import FITTED_FILE, judge, load_fitted
 from ..claims import Claim, Verdict
 from ..document import Block, Heading, Para, Table
+from ..writer import Writer
 
 #: where ``section`` looks for robustness tables, below the results folder
 FIT_DIR = "fit"
@@ -53,9 +54,7 @@ def _trajectory(res: Any) -> Any:
     return get
 
 
-def section(
-    res: Any, claims: list[Claim], shipped: list[Verdict], results_dir: Path
-) -> list[Block]:
+def blocks(res: Any, claims: list[Claim], shipped: list[Verdict], results_dir: Path) -> list[Block]:
     """Blocks of the section; empty when the run judges none of the fitted cases."""
     fitted = load_fitted()
     cases = {f.case for f in fitted}
@@ -118,3 +117,8 @@ def section(
             )
         )
     return blocks
+
+
+def section(w: Writer) -> None:
+    """The claims under the fitted readings and their robustness (``build.SECTIONS``)."""
+    w.add(*blocks(w.res, w.claim_list, w.verdicts, w.res.path))

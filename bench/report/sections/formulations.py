@@ -32,6 +32,7 @@ from scenarios import FORMULATIONS as KINDS
 from ...results import Results
 from ..document import Block, Heading, Para, Table
 from ..formats import NA, count, mm, pct, ratio, us
+from ..writer import Writer
 
 #: the kind a scenario has when meta.json records none (results from before the axis)
 DEFAULT_KIND = "fuzzy_weighting"
@@ -241,7 +242,7 @@ def replay_table(rp: pd.DataFrame, base: str, profile: str) -> Table:
     )
 
 
-def section(res: Results) -> list[Block]:
+def blocks(res: Results) -> list[Block]:
     """The formulation section's blocks (empty when the run has no formulation axis)."""
     ax = axis(res)
     if ax.empty:
@@ -267,3 +268,9 @@ def section(res: Results) -> list[Block]:
         if not rp.empty:
             blocks += [replay_table(rp, b, p) for b in dict.fromkeys(rp["base"])]
     return blocks
+
+
+def section(w: Writer) -> None:
+    """The formulation kinds side by side (``build.SECTIONS``); nothing for a run with
+    one kind per scenario."""
+    w.add(*blocks(w.res))

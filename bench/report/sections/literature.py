@@ -16,15 +16,16 @@ import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Protocol
+from typing import Any, Callable
 
 import numpy as np
 import pandas as pd
 
 from ...errors import DataFileError
 from ...results import SOURCE, Results
-from ..document import Block, Heading, Para, Table
+from ..document import Heading, Para, Table
 from ..formats import iters, pct, us
+from ..writer import Writer
 
 CLAIMS_FILE = Path(__file__).parents[1] / "literature_claims.toml"
 #: each kind's parameters: (required, optional), with their types; anything else is refused
@@ -48,14 +49,6 @@ LITERATURE_NETWORKS = (
     "lvi-primal-dual-neural-network",
 )
 DEFAULT_TOLERANCE_DEG = 1e-6
-
-
-class Writer(Protocol):
-    """What the section needs of the report's writer (``build._Writer``)."""
-
-    res: Results
-
-    def add(self, *blocks: Block | None) -> None: ...
 
 
 @dataclass(frozen=True)

@@ -26,8 +26,9 @@ import pandas as pd
 
 from ...errors import ReportError
 from ...results import Results
-from ..document import Table
+from ..document import Details, Heading, Table
 from ..formats import NA
+from ..writer import Writer
 
 #: relative excess over a limit that still counts as within it (stored rounding)
 SLACK = 1e-6
@@ -232,3 +233,11 @@ def finding_text(res: Results, q: pd.DataFrame | None = None) -> tuple[str, dict
         )
         values["max_switches"] = int(most.switches)
     return text + ".", values
+
+
+def section(w: Writer) -> None:
+    """Each run's largest velocity change and acceleration against the arm's limits,
+    and the redundant joint's switches (``table``); nothing without closed loops."""
+    t = table(w.res)
+    if t is not None:
+        w.add(Heading(2, "Motion quality"), Details(t.title, [t]))

@@ -31,6 +31,7 @@ from ...errors import ReportError
 from ...results import Results
 from ..document import Block, Heading, Para, Table
 from ..formats import NA, mm, pct, us
+from ..writer import Writer
 from .formulations import kind_of
 
 #: the path-error goal where the free twin clears every obstacle by d_s (m)
@@ -320,7 +321,7 @@ def goal_text(goal: dict[str, Any]) -> str:
     return text + "."
 
 
-def section(by: pd.DataFrame, ref: pd.DataFrame, goal: dict[str, Any] | None) -> list[Block]:
+def blocks(by: pd.DataFrame, ref: pd.DataFrame, goal: dict[str, Any] | None) -> list[Block]:
     """The report's safety section: the table, the refusals, the path goal."""
     blocks: list[Block] = [
         Heading(2, HEADING),
@@ -366,10 +367,10 @@ def analyse(
     return by_formulation(frame), refusals(frame), path_goal(res, frame, twins)
 
 
-def write(w: Any) -> None:
-    """The report section (``bench.report.build``'s writer ``w``), per profile; nothing
+def section(w: Writer) -> None:
+    """The report section (``build.SECTIONS``), per profile; nothing
     for a run without several formulations."""
     for p in w.res.profiles:
         a = analyse(w.res, p)
         if a is not None:
-            w.add(*section(*a))
+            w.add(*blocks(*a))

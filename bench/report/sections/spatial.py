@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
-from typing import Any, Protocol, Sequence
+from typing import Sequence
 
 import numpy as np
 import pandas as pd
@@ -20,26 +20,14 @@ import pandas as pd
 from ...errors import ReportError
 from ...results import Results
 from ..animation import frame_stride
-from ..document import Block, Heading, Html, Para, Table
+from ..document import Heading, Html, Para, Table
 from ..figures import arm3d
 from ..formats import mm
+from ..writer import Writer
 
 #: most poses one interactive view embeds (about 170 bytes each for a 7-link arm); beyond
 #: it the view takes every k-th instant (``animation.frame_stride``)
 VIEW_MAX_FRAMES = 400
-
-
-class Writer(Protocol):
-    """What the section needs of the report's writer (``build._Writer``)."""
-
-    res: Results
-    pose_every: int
-
-    def add(self, *blocks: Block | None) -> None: ...
-
-    def figure(
-        self, fig: Any, stem: str, caption: str, solvers: Sequence[str] = (), anchor: str = ""
-    ) -> None: ...
 
 
 @dataclass(frozen=True)
