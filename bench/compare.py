@@ -107,8 +107,8 @@ def repeat_spread(steps: pd.DataFrame) -> pd.DataFrame:
 
 def run_drift(a: Results, b: Results) -> float:
     """Median over replay jobs present in both runs of the p50 time ratio B/A (1.0 if none)."""
-    sa, sb = a.summary, b.summary
-    m = sa[sa["mode"] == "replay"].merge(sb[sb["mode"] == "replay"], on=KEYS, suffixes=("_a", "_b"))
+    sa, sb = a.replay(table="summary"), b.replay(table="summary")
+    m = sa.merge(sb, on=KEYS, suffixes=("_a", "_b"))
     r = (m["p50_time_b"] / m["p50_time_a"]).replace([np.inf, -np.inf], np.nan).dropna()
     r = r[r > 0]
     return float(r.median()) if len(r) else 1.0
@@ -134,8 +134,7 @@ def _replay_rows(
 ) -> list[list[str]]:
     """One row per replay job of both runs; ``times`` False: no time ratio or time
     regression (the runs were timed under different protocols), accuracy as ever."""
-    sa, sb = a.summary, b.summary
-    sa, sb = sa[sa["mode"] == "replay"], sb[sb["mode"] == "replay"]
+    sa, sb = a.replay(table="summary"), b.replay(table="summary")
     m = sa.merge(sb, on=KEYS, suffixes=("_a", "_b"))
     # (the repeat counts come with the summaries: repeats_a / repeats_b)
     sp = (
@@ -252,11 +251,9 @@ def new_failures(steps_a: pd.DataFrame, steps_b: pd.DataFrame) -> dict[str, tupl
 def _closed_loop_rows(
     a: Results, b: Results, th: Thresholds, regs: list[Regression]
 ) -> list[list[str]]:
-    ra, rb = a.runs[a.runs["mode"] == "closed_loop"], b.runs[b.runs["mode"] == "closed_loop"]
+    ra, rb = a.closed_loop(table="runs"), b.closed_loop(table="runs")
     m = ra.merge(rb, on=KEYS, suffixes=("_a", "_b"))
-    fails = new_failures(
-        a.steps[a.steps["mode"] == "closed_loop"], b.steps[b.steps["mode"] == "closed_loop"]
-    )
+    fails = new_failures(a.closed_loop(), b.closed_loop())
     rows = []
     for _, r in m.sort_values(["scenario", "profile", "solver"]).iterrows():
         job = _job_id(r)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args
 
 import numpy as np
 import pandas as pd
@@ -28,6 +28,8 @@ SOURCE = (storage.REFERENCE, storage.REFERENCE_PROFILE, "replay")
 NETWORKS = tuple(solvers.names(family="network"))
 #: A scenario named ``<base>_free`` is the obstacle-free twin of ``<base>``.
 FREE_SUFFIX = "_free"
+#: the tables of a results folder that have a ``mode`` and a ``profile`` column
+Table = Literal["steps", "runs", "jobs", "summary", "trajectories"]
 
 
 @dataclass
@@ -49,6 +51,25 @@ class Results:
     def summary(self) -> pd.DataFrame:
         """``bench.metrics.summarise_steps`` of the steps table (one row per job with steps)."""
         return metrics.summarise_steps(self.steps)
+
+    def replay(self, profile: str | None = None, table: Table = "steps") -> pd.DataFrame:
+        """The rows of ``table`` (``steps``, ``runs``, ``jobs``, ``summary`` or
+        ``trajectories``) from replay jobs, of one ``profile`` or (None) of every profile;
+        the rows keep their index."""
+        return self._of_mode("replay", profile, table)
+
+    def closed_loop(self, profile: str | None = None, table: Table = "steps") -> pd.DataFrame:
+        """``replay``'s counterpart: the rows of ``table`` from closed-loop jobs."""
+        return self._of_mode("closed_loop", profile, table)
+
+    def _of_mode(self, mode: str, profile: str | None, table: Table) -> pd.DataFrame:
+        if table not in _TABLES:
+            raise ReportError(f"table {table!r}: not one of {', '.join(_TABLES)}")
+        df: pd.DataFrame = getattr(self, table)
+        keep = df["mode"] == mode
+        if profile is not None:
+            keep &= df["profile"] == profile
+        return df[keep]
 
     @property
     def scenario_names(self) -> list[str]:
@@ -163,6 +184,9 @@ class Results:
             names.sort(key=lambda n: (not n.endswith(FREE_SUFFIX), n))
             out.append((base, names))
         return out
+
+
+_TABLES: tuple[str, ...] = get_args(Table)
 
 
 def _load_copy(copy: Path, name: str) -> Any:

@@ -45,7 +45,7 @@ def columns(res: Results) -> dict[str, list[str]]:
 
 
 def _summaries(res: Results, profile: str, cols: dict[str, list[str]]) -> dict[str, pd.DataFrame]:
-    st = res.steps[(res.steps["mode"] == "replay") & (res.steps["profile"] == profile)]
+    st = res.replay(profile)
     out = {}
     for label, names in cols.items():
         sel = st[st["scenario"].isin(names)]
@@ -114,9 +114,9 @@ def overview(
     max / SGM ratio (the ranking), native p50 / SGM ratio
     over every scenario, false optima, closed-loop collisions and fallbacks, unfinished
     jobs; sorted by group, then call-time SGM ratio."""
-    st = res.steps[(res.steps["mode"] == "replay") & (res.steps["profile"] == profile)]
+    st = res.replay(profile)
     summ = metrics.summarise_steps(pooled(st)).set_index("solver") if not st.empty else None
-    runs = res.runs[(res.runs["mode"] == "closed_loop") & (res.runs["profile"] == profile)]
+    runs = res.closed_loop(profile, "runs")
     cl = runs.groupby("solver")[["collisions", "fallbacks"]].sum()
     jobs = res.jobs[res.jobs["profile"] == profile]
     undone = jobs[jobs["outcome"] != "done"].groupby("solver").size()

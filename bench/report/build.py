@@ -183,9 +183,7 @@ class _Writer:
         scored by the pooled replay call-time SGM ratio)."""
         if profile in self._headline:
             return self._headline[profile]
-        st = self.res.steps[
-            (self.res.steps["mode"] == "replay") & (self.res.steps["profile"] == profile)
-        ]
+        st = self.res.replay(profile)
         summ = metrics.summarise_steps(pooled(st))
         score = dict(zip(summ["solver"], summ["sgm_call_ratio"].astype(float)))
         self._headline[profile] = self.groups.headline(score)

@@ -75,7 +75,7 @@ def failure_rows(res: Results) -> pd.DataFrame:
         .size()
         .rename("false_optima")
     )
-    runs = res.runs[res.runs["mode"] == "closed_loop"].set_index(keys)[["collisions", "fallbacks"]]
+    runs = res.closed_loop(table="runs").set_index(keys)[["collisions", "fallbacks"]]
     df = jobs.set_index(keys).join(runs).join(fo).reset_index()
     df[["collisions", "fallbacks", "false_optima"]] = (
         df[["collisions", "fallbacks", "false_optima"]].fillna(0).astype(int)

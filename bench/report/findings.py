@@ -80,22 +80,15 @@ def replay_by_solver(res: Results, profile: str, scenarios: list[str]) -> pd.Dat
     """Pooled replay summary (``bench.metrics.summarise_steps``) of ``scenarios``, one row
     per solver, with ``complete``: every replay job of the solver there finished and
     ``passes_all``: complete and success rate 1."""
-    st = res.steps[
-        (res.steps["mode"] == "replay")
-        & (res.steps["profile"] == profile)
-        & res.steps["scenario"].isin(scenarios)
-    ]
+    st = res.replay(profile)
+    st = st[st["scenario"].isin(scenarios)]
     summ = metrics.summarise_steps(pooled(st))
     if summ.empty:
         return summ
     undone = _not_done(res, "replay", profile)
     bad = set(undone.loc[undone["scenario"].isin(scenarios), "solver"])
-    done = res.jobs[
-        (res.jobs["mode"] == "replay")
-        & (res.jobs["profile"] == profile)
-        & (res.jobs["outcome"] == "done")
-        & res.jobs["scenario"].isin(scenarios)
-    ]
+    done = res.replay(profile, "jobs")
+    done = done[(done["outcome"] == "done") & done["scenario"].isin(scenarios)]
     n_done = done.groupby("solver")["scenario"].nunique()
     summ["complete"] = [
         s not in bad and int(n_done.get(s, 0)) == len(scenarios) for s in summ["solver"]
@@ -228,7 +221,7 @@ def fastest(res: Results, profile: str, groups: SolverGroups, anchor: str) -> li
 
 def failed_steps(res: Results, profile: str, anchor: str) -> Finding:
     """Replay steps each solver did not pass (a step counts once, failed in any repeat)."""
-    st = res.steps[(res.steps["mode"] == "replay") & (res.steps["profile"] == profile)]
+    st = res.replay(profile)
     ps = metrics.per_step(st)
     fails = (~ps["passed"]).groupby(ps["solver"]).sum().astype(int)
     total = ps.groupby("solver").size()
@@ -310,7 +303,7 @@ def false_optima(res: Results, profile: str, anchor: str) -> Finding:
 
 def closed_loop(res: Results, profile: str, anchor: str) -> Finding | None:
     """Collisions and fallbacks of each solver's own closed loops, summed over scenarios."""
-    runs = res.runs[(res.runs["mode"] == "closed_loop") & (res.runs["profile"] == profile)]
+    runs = res.closed_loop(profile, "runs")
     if runs.empty:
         return None
     g = runs.groupby("solver").agg(

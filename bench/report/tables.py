@@ -122,15 +122,11 @@ def replay_table(
     res: Results, scenario: str | None, profile: str, note: bool = True
 ) -> Table | None:
     """Replay (identical problems for every solver) of one scenario, or overall (None)."""
-    steps = res.steps[(res.steps["mode"] == "replay") & (res.steps["profile"] == profile)]
+    steps = res.replay(profile)
     if scenario is not None:
         steps = steps[steps["scenario"] == scenario]
-        summ = res.summary
-        summ = summ[
-            (summ["scenario"] == scenario)
-            & (summ["profile"] == profile)
-            & (summ["mode"] == "replay")
-        ]
+        summ = res.replay(profile, "summary")
+        summ = summ[summ["scenario"] == scenario]
     else:
         summ = metrics.summarise_steps(pooled(steps))
     if summ.empty and _not_done(res, {"profile": profile, "mode": "replay"}).empty:
@@ -166,9 +162,9 @@ CLOSED_LOOP_TIMES = ["success_rate", "p50_call_time", "p50_time"]
 def closed_loop_frame(res: Results, scenario: str | None, profile: str) -> pd.DataFrame:
     """One row per solver: the closed loop's runs row, its steps summary and its outcome;
     over all scenarios (None) sums collisions/fallbacks, max path error, min clearance."""
-    jobs = res.jobs[(res.jobs["mode"] == "closed_loop") & (res.jobs["profile"] == profile)]
-    runs = res.runs[(res.runs["mode"] == "closed_loop") & (res.runs["profile"] == profile)]
-    summ = res.summary[(res.summary["mode"] == "closed_loop") & (res.summary["profile"] == profile)]
+    jobs = res.closed_loop(profile, "jobs")
+    runs = res.closed_loop(profile, "runs")
+    summ = res.closed_loop(profile, "summary")
     if scenario is not None:
         jobs, runs, summ = (x[x["scenario"] == scenario] for x in (jobs, runs, summ))
     if jobs.empty:
@@ -188,7 +184,7 @@ def closed_loop_frame(res: Results, scenario: str | None, profile: str) -> pd.Da
         fallbacks_run=("fallbacks", "sum"),
     )
     if scenario is None:
-        steps = res.steps[(res.steps["mode"] == "closed_loop") & (res.steps["profile"] == profile)]
+        steps = res.closed_loop(profile)
         s = metrics.summarise_steps(pooled(steps)).set_index("solver")[CLOSED_LOOP_TIMES]
     else:
         s = summ.set_index("solver")[CLOSED_LOOP_TIMES]

@@ -133,11 +133,8 @@ def case(w: Writer, base: str, names: list[str], paper: bool = True) -> None:
 def scenario_tables(w: Writer, name: str, figure: bool = True) -> None:
     res = w.res
     for p in res.profiles:
-        st = res.steps[
-            (res.steps["scenario"] == name)
-            & (res.steps["mode"] == "replay")
-            & (res.steps["profile"] == p)
-        ]
+        st = res.replay(p)
+        st = st[st["scenario"] == name]
         if figure and not st.empty:
             head = [n for n in w.headline_names(p) if n in set(st["solver"])]
             w.figure(

@@ -35,7 +35,7 @@ def qp_sizes(steps: pd.DataFrame) -> pd.Series:
 def frame(res: Results, profile: str) -> pd.DataFrame:
     """``deadline_shares`` of the replay steps of ``profile`` by n and solver, then over
     all n (``n`` = "all") when the run has several sizes."""
-    st = res.steps[(res.steps["mode"] == "replay") & (res.steps["profile"] == profile)]
+    st = res.replay(profile)
     if st.empty:
         return pd.DataFrame()
     st = st.assign(n=st["scenario"].map(qp_sizes(st)).astype(str))
@@ -103,7 +103,7 @@ def fastest_within(
     from ..findings import replay_by_solver
     from ..groups import EXACT
 
-    st = res.steps[(res.steps["mode"] == "replay") & (res.steps["profile"] == profile)]
+    st = res.replay(profile)
     if st.empty:
         return {}
     sizes = qp_sizes(st)

@@ -116,8 +116,7 @@ def by_n(res: Results, info: pd.DataFrame, mode: str = "replay") -> pd.DataFrame
 def closed_loop_by_n(res: Results, info: pd.DataFrame) -> pd.DataFrame:
     """Per (family, n, solver): the fraction of closed-loop runs with no collision and no
     fallback step."""
-    runs = res.runs
-    runs = runs[runs["mode"] == "closed_loop"].merge(info[["scenario", "family", "n"]])
+    runs = res.closed_loop(table="runs").merge(info[["scenario", "family", "n"]])
     if runs.empty:
         return runs
     runs = runs.assign(clean=(runs["collisions"] == 0) & (runs["fallbacks"] == 0))
@@ -233,7 +232,7 @@ def _difficulty(w: Writer, res: Results, info: pd.DataFrame) -> None:
     d = difficulty(res)
     if d.empty:
         return
-    steps = res.steps[res.steps["mode"] == "replay"]
+    steps = res.replay()
     ps = (
         steps.groupby(["scenario", "solver", "step"], observed=True)
         .agg(passed=("passed", "all"), native_time=("native_time", "median"))
@@ -264,10 +263,9 @@ def _difficulty(w: Writer, res: Results, info: pd.DataFrame) -> None:
                 rows,
             )
         )
-    src = res.runs[
-        (res.runs["solver"] == storage.REFERENCE) & (res.runs["mode"] == "replay")
-    ].merge(info[["scenario", "n"]])
-    cl = res.runs[res.runs["mode"] == "closed_loop"]
+    src = res.replay(table="runs")
+    src = src[src["solver"] == storage.REFERENCE].merge(info[["scenario", "n"]])
+    cl = res.closed_loop(table="runs")
     cl = cl[cl["solver"] != storage.REFERENCE]
     if src.empty or cl.empty:
         return

@@ -83,10 +83,8 @@ def closed_loop_frame(res: Results, profile: str) -> pd.DataFrame:
     runs = res.runs
     if ax.empty or runs.empty:
         return pd.DataFrame()
-    runs = runs[(runs["mode"] == "closed_loop") & (runs["profile"] == profile)]
-    runs = runs.merge(ax, on="scenario")
-    summ = res.summary
-    sel = summ[(summ["mode"] == "closed_loop") & (summ["profile"] == profile)]
+    runs = res.closed_loop(profile, "runs").merge(ax, on="scenario")
+    sel = res.closed_loop(profile, "summary")
     p50 = {
         (str(sc), str(so)): float(t)
         for sc, so, t in zip(sel["scenario"], sel["solver"], sel["p50_call_time"])
@@ -106,7 +104,7 @@ def replay_frame(res: Results, profile: str) -> pd.DataFrame:
     summ = res.summary
     if ax.empty or summ.empty:
         return pd.DataFrame()
-    s = summ[(summ["mode"] == "replay") & (summ["profile"] == profile)]
+    s = res.replay(profile, "summary")
     return s.merge(ax, on="scenario").reset_index(drop=True)
 
 

@@ -28,7 +28,7 @@ def section(w: Writer) -> None:
             "throughout (shades of its group's colour)."
         ),
     )
-    replay = res.steps[res.steps["mode"] == "replay"]
+    replay = res.replay()
     for p in res.profiles:
         st = replay[replay["profile"] == p]
         if st.empty:
@@ -107,7 +107,7 @@ def section(w: Writer) -> None:
 def work_precision(w: Writer) -> None:
     """Median error against median call time, one point per solver and profile."""
     res = w.res
-    replay = res.steps[res.steps["mode"] == "replay"]
+    replay = res.replay()
     summ = metrics.summarise_steps(pooled(replay)) if not replay.empty else pd.DataFrame()
     if summ.empty:
         return

@@ -11,8 +11,7 @@ from ..writer import Writer
 def section(w: Writer) -> None:
     """The matrices per profile; nothing for a run without replay steps."""
     res = w.res
-    summ = res.summary
-    if summ.empty or not (summ["mode"] == "replay").any():
+    if res.replay(table="summary").empty:
         return  # replay figures only: a closed-loop run would get tables of dashes
     w.add(
         Heading(2, "By scenario family and size"),

@@ -39,7 +39,7 @@ def section(w: Writer) -> None:
         )
     )
     # the same claims on every solver's own closed loop
-    cl_jobs = res.jobs[(res.jobs["mode"] == "closed_loop")][["solver", "profile"]].drop_duplicates()
+    cl_jobs = res.closed_loop(table="jobs")[["solver", "profile"]].drop_duplicates()
     rows = []
     for solver, profile in sorted(cl_jobs.itertuples(index=False)):
         vs = w.judge(cl, lambda s: res.trajectory(s, solver, profile, "closed_loop"))

@@ -51,14 +51,13 @@ def runs_frame(res: Results, profile: str) -> pd.DataFrame:
     runs = res.runs
     if runs.empty:
         return pd.DataFrame()
-    runs = runs[(runs["mode"] == "closed_loop") & (runs["profile"] == profile)].copy()
+    runs = res.closed_loop(profile, "runs").copy()
     if runs.empty:
         return pd.DataFrame()
     kinds = [kind_of(res, str(s)) for s in runs["scenario"]]
     runs["base"] = [b for b, _ in kinds]
     runs["kind"] = [k for _, k in kinds]
-    st = res.steps
-    st = st[(st["mode"] == "closed_loop") & (st["profile"] == profile)]
+    st = res.closed_loop(profile)
     g = st.groupby(["scenario", "solver"])
     infeasible = (st["status"] == "infeasible").groupby([st["scenario"], st["solver"]]).sum()
     p50 = g["call_time"].median()
