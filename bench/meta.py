@@ -115,6 +115,9 @@ def solver_descriptions(names: Iterable[str]) -> dict[str, Any]:
         cls = solvers.solver_class(name)
         out[name] = {
             "how": cls.how,
+            # the report groups solvers by it: read from here, not from the registry of
+            # whichever machine writes the report
+            "family": solvers.family_of(name),
             "packages": list(cls.packages),
             "settings": {p: settings_for(name, p) for p in solvers.profiles()},
             "limits": limit_settings(name) or {"none": limits().unbounded.get(name, "")},
@@ -379,6 +382,7 @@ _SCENARIO = _object(
 _SOLVER = _object(
     {
         "how": _STR,
+        "family": _opt(_STR),
         "packages": _list_of(_STR),
         "settings": _object({}, _object({}, _SCALAR)),
         "limits": _object({}),

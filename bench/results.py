@@ -72,6 +72,32 @@ class Results:
         return df[keep]
 
     @property
+    def solver_families(self) -> dict[str, str | None]:
+        """Each solver's family (``exact``, ``library``, ``network``; None: it declares
+        none) as meta.json recorded it at run time; a folder written before it did
+        records none, and its solvers are absent here."""
+        recorded = self.meta.get("solvers", {})
+        return {
+            str(n): d.get("family")
+            for n, d in recorded.items()
+            if isinstance(d, dict) and "family" in d
+        }
+
+    @property
+    def unrecorded_families(self) -> list[str]:
+        """The ledger's solvers whose family meta.json does not record (sorted)."""
+        known = self.solver_families
+        return sorted({str(s) for s in self.jobs["solver"]} - set(known))
+
+    @property
+    def networks(self) -> tuple[str, ...]:
+        """The run's network solvers (sorted): recorded in meta.json as such, and, for a
+        solver it records no family of, those of this machine's registry."""
+        known = self.solver_families
+        ours = {n for n, f in known.items() if f == "network"}
+        return tuple(sorted(ours | {n for n in NETWORKS if n not in known}))
+
+    @property
     def scenario_names(self) -> list[str]:
         """Scenarios of the run in the plan's order (then any others found in the ledger)."""
         planned = list(self.meta.get("scenarios", {}))

@@ -315,6 +315,7 @@ def write_report(
     wp = read_work_precision(wp_path) if wp_path is not None else None
 
     groups = load_groups(groups_file if groups_file is not None else GROUPS_FILE)
+    groups = groups.with_families(res.solver_families)  # as recorded at run time
     selection = [
         f"{flag} {', '.join(v)}"
         for flag, v in (("--solver", solvers), ("--scenario", scenarios), ("--family", families))

@@ -2,14 +2,16 @@
 
 The method class of a library solver's backend, the groups' order and colour maps and the
 number of solvers per group in the headline figures are data (``solver_groups.toml``
-beside this module). A solver's family comes from ``solvers.family_of`` (exact / library
-/ network); a library solver's group is its backend's method class.
+beside this module). A solver's family (exact / library / network) is the one the results
+folder's meta.json records (``SolverGroups.with_families``), else, for a folder written
+before it did, ``solvers.family_of`` of this machine's registry; a library solver's group
+is its backend's method class.
 """
 
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
@@ -34,6 +36,22 @@ class SolverGroups:
     front_end: Mapping[str, str]
     best_per_group: int
     source: Path
+    #: solver -> family as a results folder records it (None: the solver declares none);
+    #: a solver not in it is looked up in the registry
+    families: Mapping[str, str | None] = field(default_factory=dict)
+
+    def with_families(self, families: Mapping[str, str | None]) -> SolverGroups:
+        """These groups, each solver of ``families`` given the family recorded there."""
+        return replace(self, families=dict(families))
+
+    def family_of(self, name: str) -> str | None:
+        """The recorded family of ``name``, else the registry's (None when neither knows)."""
+        if name in self.families:
+            return self.families[name]
+        try:
+            return solvers.family_of(name)
+        except solvers.SolverError:
+            return None  # recorded in a results folder, not registered here
 
     def split(self, name: str) -> tuple[str, str]:
         """(front end, backend) of a solver name: ``("direct", name)`` without a known
@@ -45,10 +63,7 @@ class SolverGroups:
 
     def group_of(self, name: str) -> str:
         """The solver's group: ``exact``, ``network``, a method class, or ``other library``."""
-        try:
-            family = solvers.family_of(name)
-        except solvers.SolverError:
-            family = None  # recorded in a results folder, not registered here
+        family = self.family_of(name)
         if family == "exact":
             return EXACT
         if family == "network":

@@ -329,15 +329,43 @@ def test_the_settings_looser_than_the_library_defaults_are_listed(built):
         assert plain(got[key]["library default"]) == f"{x.default:.3g}"
 
 
-def test_fit_section_shows_the_claims_under_both_readings(built):
+def test_fit_section_names_the_fitted_trajectories_the_folder_lacks(built):
+    """The run holds case_i and its twin, not their fitted readings: the report says so
+    and how to store them, and simulates nothing to fill the gap."""
     from bench.fit.fitted import load_fitted
 
     _, md = built
     assert "## The paper's claims under the fitted readings" in md
-    rows = table_starting(md_tables(md), "Claims under the shipped reading")
-    # the run holds case_i and its twin: their claims, judged under both readings
-    assert [plain(r["id"]) for r in rows] == [
-        c.id for c in claims.load_claims() if c.scenario in ("case_i", "case_i_free")
-    ]
     fit = {f.case: f for f in load_fitted()}["case_i"]
+    assert f"reference-driven trajectory of `{fit.scenario}`, `{fit.free}`" in md
+    assert f"--scenario case_i,case_i_free,{fit.scenario},{fit.free}" in md
+    assert not table_starting(md_tables(md), "Claims under the shipped reading")
+
+
+def test_fit_section_shows_the_claims_under_both_readings(tmp_path):
+    """A folder holding the fitted scenarios' reference runs: their claims are judged
+    under both readings from the folder alone."""
+    import subprocess
+    import sys
+
+    from bench.fit.fitted import load_fitted
+    from bench.report.document import to_markdown
+    from bench.report.sections import fit as fit_section
+
+    fit = {f.case: f for f in load_fitted()}["case_i"]
+    out = tmp_path / "run"
+    names = f"case_i,case_i_free,{fit.scenario},{fit.free}"
+    cmd = [sys.executable, "-m", "bench", "run", "--scenario", names, "--solver", "reference"]
+    cmd += ["--profile", "mid", "--mode", "replay", "--repeats", "1", "--out", str(out)]
+    proc = subprocess.run(cmd + ["--quiet"], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    res = results.read_results(out)
+    cl = claims.load_claims()
+    shipped = claims.evaluate_all(cl, lambda s: res.trajectory(s))
+    md = to_markdown(fit_section.blocks(res, cl, shipped, out))
+    rows = table_starting(md_tables(md), "Claims under the shipped reading")
+    assert [plain(r["id"]) for r in rows] == [
+        c.id for c in cl if c.scenario in ("case_i", "case_i_free")
+    ]
     assert [plain(r["id"]) for r in rows if plain(r["fitted"]) == "yes"] == list(fit.held)
+    assert "Not judged under the fitted reading" not in md

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from ... import storage
-from ...results import NETWORKS, Results
+from ...results import Results
 from ..document import Heading, Para, Table
 from ..formats import pct, us
 from ..writer import Writer
@@ -86,11 +86,12 @@ def difficulty(res: Results) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _highlighted(table: pd.DataFrame) -> list[str]:
-    """The fastest solvers at the largest n (by p50), then the networks and the reference."""
+def _highlighted(table: pd.DataFrame, networks: tuple[str, ...]) -> list[str]:
+    """The fastest solvers at the largest n (by p50), then the ``networks`` and the
+    reference."""
     top = table[table["n"] == table["n"].max()].sort_values("p50_time")
-    names = [s for s in top["solver"] if s not in NETWORKS and s != storage.REFERENCE]
-    keep = names[:HIGHLIGHT] + [s for s in NETWORKS if s in set(table["solver"])]
+    names = [s for s in top["solver"] if s not in networks and s != storage.REFERENCE]
+    keep = names[:HIGHLIGHT] + [s for s in networks if s in set(table["solver"])]
     return keep + ([storage.REFERENCE] if storage.REFERENCE in set(table["solver"]) else [])
 
 
@@ -193,7 +194,7 @@ def _figures(w: Writer, table: pd.DataFrame, clean: pd.DataFrame) -> None:
     for family, t in table.groupby("family"):
         if t["n"].nunique() < 2:
             continue
-        keep = _highlighted(t)
+        keep = _highlighted(t, w.res.networks)
         fig, axes = plt.subplots(1, 3, figsize=(15, 4.8))
         for solver, g in t.groupby("solver"):
             g = g.sort_values("n")

@@ -1,11 +1,12 @@
-"""The report's section on the fitted readings (issue 18): the paper's claims under the
-shipped and the fitted reading side by side, and the robustness study of each fit.
+"""The report's section on the fitted readings: the paper's claims under the shipped and
+the fitted reading side by side, and the robustness study of each fit.
 
-The fitted scenarios' trajectories come from the run when it holds them (reference,
-closed loop); otherwise they are simulated here with the exact reference solver (two
-closed loops per case, about a second), so the paper suite need not run every solver on
-them. The robustness tables are read from every ``RESULTS_DIR/fit/<name>/robustness.csv``,
-written by ``python -m bench fit ... --out RESULTS_DIR/fit/<name>``, when present.
+The fitted scenarios' trajectories come from the results folder alone (the reference-
+driven run a replay job stores): a report is a function of its folder, so where the
+folder lacks one the section names the missing trajectories and the command whose run
+stores them, and judges the other cases. The robustness tables are read from every
+``RESULTS_DIR/fit/<name>/robustness.csv``, written by ``python -m bench fit ... --out
+RESULTS_DIR/fit/<name>``, when present.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Any
 
 import pandas as pd
 
-from ...fit.fitted import FITTED_FILE, judge, load_fitted
+from ...fit.fitted import FITTED_FILE, Fitted, judge, load_fitted
 from ..claims import Claim, Verdict
 from ..document import Block, Heading, Para, Table
 from ..writer import Writer
@@ -24,34 +25,26 @@ from ..writer import Writer
 FIT_DIR = "fit"
 
 
-#: reference runs of shipped fitted scenarios, by (name, content sha256): one per process
-_SIMULATED: dict[tuple[str, str], pd.DataFrame] = {}
+def missing_trajectories(res: Any, fitted: list[Fitted]) -> list[str]:
+    """The fitted scenarios (and free twins) of ``fitted`` whose reference-driven
+    trajectory the results folder does not hold, in ``fitted``'s order."""
+    names = [n for f in fitted for n in (f.scenario, f.free)]
+    return [n for n in names if res.trajectory(n) is None]
 
 
-def _simulated(name: str) -> pd.DataFrame | None:
-    """The reference closed loop of shipped scenario ``name`` (lean frame), or None."""
-    import scenarios
-    import solvers
-    from scenarios.catalog import content_sha256
-
-    from ...fit.search import lean_frame
-
-    try:
-        key = (name, content_sha256(name))
-        if key not in _SIMULATED:
-            sc = scenarios.load(name)
-            _SIMULATED[key] = lean_frame(scenarios.simulate(sc, solvers.make("reference")))
-    except scenarios.ScenarioError:
-        return None
-    return _SIMULATED[key]
-
-
-def _trajectory(res: Any) -> Any:
-    def get(name: str) -> pd.DataFrame | None:
-        tr = res.trajectory(name)
-        return _simulated(name) if tr is None else tr
-
-    return get
+def missing_text(res: Any, missing: list[str], results_dir: Path) -> str:
+    """Which trajectories are missing and the command that stores them: the same run with
+    the fitted scenarios added (the report simulates nothing itself)."""
+    suite = (res.meta.get("plan") or {}).get("suite") or "paper"
+    scenarios = ",".join(dict.fromkeys([*res.scenario_names, *missing]))
+    return (
+        "Not judged under the fitted reading: this results folder holds no "
+        "reference-driven trajectory of "
+        + ", ".join(f"`{n}`" for n in missing)
+        + " (the report reads the folder and simulates nothing). A run with them stores it: "
+        f"`python -m bench run --suite {suite} --scenario {scenarios} --out "
+        f"{Path(results_dir).name}_fit`, then `python -m bench report` on that folder."
+    )
 
 
 def blocks(res: Any, claims: list[Claim], shipped: list[Verdict], results_dir: Path) -> list[Block]:
@@ -65,7 +58,11 @@ def blocks(res: Any, claims: list[Claim], shipped: list[Verdict], results_dir: P
     # only the claims this run judges on the shipped reading, side by side
     judged = {v.claim.id for v in shipped if v.match is not None}
     mine = [c for c in claims if c.id in judged]
-    fit_verdicts = {v.claim.id: v for v in judge(mine, _trajectory(res), fitted)}
+    cases_judged = {v.claim.scenario.removesuffix("_free") for v in shipped if v.match is not None}
+    wanted = [f for f in fitted if f.case in cases_judged]
+    missing = missing_trajectories(res, wanted)
+    ready = [f for f in wanted if f.scenario not in missing and f.free not in missing]
+    fit_verdicts = {v.claim.id: v for v in judge(mine, res.trajectory, ready)} if ready else {}
     rows = []
     for v in shipped:
         fv = fit_verdicts.get(v.claim.id)
@@ -83,14 +80,19 @@ def blocks(res: Any, claims: list[Claim], shipped: list[Verdict], results_dir: P
             '"Fitting the open readings", says what the fit means for the missing figures '
             "and gap 1."
         ),
-        Table(
-            f"Claims under the shipped reading ({held[0]} of {len(rows)} hold) and the fitted "
-            f"one ({held[1]} of {len(rows)})",
-            ["id", "claim", "shipped", "fitted: measured", "fitted"],
-            rows,
-            ["l", "l", "l", "l", "l"],
-        ),
     ]
+    if missing:
+        blocks.append(Para(missing_text(res, missing, results_dir)))
+    if rows:
+        blocks.append(
+            Table(
+                f"Claims under the shipped reading ({held[0]} of {len(rows)} hold) and the "
+                f"fitted one ({held[1]} of {len(rows)})",
+                ["id", "claim", "shipped", "fitted: measured", "fitted"],
+                rows,
+                ["l", "l", "l", "l", "l"],
+            )
+        )
     for path in sorted((Path(results_dir) / FIT_DIR).glob("*/robustness.csv")):
         t = [
             {str(k): v for k, v in r.items()}

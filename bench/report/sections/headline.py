@@ -7,7 +7,7 @@ from __future__ import annotations
 import pandas as pd
 
 from ... import metrics
-from ...results import NETWORKS, pooled
+from ...results import pooled
 from .. import figures
 from ..document import Details, Heading, Para, Table
 from ..formats import sci, us
@@ -118,7 +118,7 @@ def work_precision(w: Writer) -> None:
             pts,
             w.styles,
             "Work-precision, replay, all scenarios",
-            networks=NETWORKS,
+            networks=res.networks,
             extra=work_precision_curves(w.wp),
             names=head,
         ),

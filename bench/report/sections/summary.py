@@ -25,6 +25,7 @@ def section(w: Writer) -> None:
             + "; ".join(f"**{g}** {len(v)}" for g, v in w.by_group.items())
             + "."
         ),
+        _registry_note(res.unrecorded_families),
     )
     for p in res.profiles:
         w.add(
@@ -36,3 +37,16 @@ def section(w: Writer) -> None:
                 fo[p],
             )
         )
+
+
+def _registry_note(unrecorded: list[str]) -> Para | None:
+    """One line when meta.json records no family for some solvers (a folder written
+    before it did): their groups come from the registry of the machine writing the
+    report, so for them the report is not a function of the folder alone."""
+    if not unrecorded:
+        return None
+    return Para(
+        f"meta.json records no solver family for {len(unrecorded)} of this run's solvers "
+        "(a folder written before it did): their groups come from the solver registry of "
+        "the machine writing this report."
+    )
