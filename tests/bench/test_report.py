@@ -339,7 +339,7 @@ def test_fit_section_names_the_fitted_trajectories_the_folder_lacks(built):
     fit = {f.case: f for f in load_fitted()}["case_i"]
     assert f"reference-driven trajectory of `{fit.scenario}`, `{fit.free}`" in md
     assert f"--scenario case_i,case_i_free,{fit.scenario},{fit.free}" in md
-    assert not table_starting(md_tables(md), "Claims under the shipped reading")
+    assert not [t for t in md_tables(md) if t.startswith("Claims under the shipped reading")]
 
 
 def test_fit_section_shows_the_claims_under_both_readings(tmp_path):
