@@ -22,10 +22,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .. import storage
-from ..results import NETWORKS, Results
-from .document import Heading, Para, Table
-from .formats import pct, us
+from ... import storage
+from ...results import Results
+from ..document import Heading, Para, Table
+from ..formats import pct, us
+from ..writer import Writer
 
 NAME = re.compile(r"^(?P<family>.+?)(?:-n(?P<n>\d+))?-s(?P<seed>\d+)(?:-o\w+)?$")
 HIGHLIGHT = 6  # fastest solvers drawn in colour in the vs-n figures, besides the networks
@@ -85,11 +86,12 @@ def difficulty(res: Results) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _highlighted(table: pd.DataFrame) -> list[str]:
-    """The fastest solvers at the largest n (by p50), then the networks and the reference."""
+def _highlighted(table: pd.DataFrame, networks: tuple[str, ...]) -> list[str]:
+    """The fastest solvers at the largest n (by p50), then the ``networks`` and the
+    reference."""
     top = table[table["n"] == table["n"].max()].sort_values("p50_time")
-    names = [s for s in top["solver"] if s not in NETWORKS and s != storage.REFERENCE]
-    keep = names[:HIGHLIGHT] + [s for s in NETWORKS if s in set(table["solver"])]
+    names = [s for s in top["solver"] if s not in networks and s != storage.REFERENCE]
+    keep = names[:HIGHLIGHT] + [s for s in networks if s in set(table["solver"])]
     return keep + ([storage.REFERENCE] if storage.REFERENCE in set(table["solver"]) else [])
 
 
@@ -115,27 +117,20 @@ def by_n(res: Results, info: pd.DataFrame, mode: str = "replay") -> pd.DataFrame
 def closed_loop_by_n(res: Results, info: pd.DataFrame) -> pd.DataFrame:
     """Per (family, n, solver): the fraction of closed-loop runs with no collision and no
     fallback step."""
-    runs = res.runs
-    runs = runs[runs["mode"] == "closed_loop"].merge(info[["scenario", "family", "n"]])
+    runs = res.closed_loop(table="runs").merge(info[["scenario", "family", "n"]])
     if runs.empty:
         return runs
     runs = runs.assign(clean=(runs["collisions"] == 0) & (runs["fallbacks"] == 0))
     return runs.groupby(["family", "n", "solver"], observed=True)["clean"].mean().reset_index()
 
 
-def write(w: Any) -> set[str]:
-    """Add the families section to report writer ``w`` (``add``, ``figure``, ``res``,
-    ``styles``); nothing when the run has no generated scenario.
-
-    Returns
-    -------
-    set of str
-        The generated scenarios it covered (the report gives them no per-case section).
-    """
+def section(w: Writer) -> None:
+    """Add the families section to report writer ``w``; nothing when the run has no
+    generated scenario."""
     res: Results = w.res
     info = scenario_info(res)
     if info.empty:
-        return set()
+        return
     w.add(
         Heading(2, "Scenario families"),
         Para(
@@ -191,16 +186,15 @@ def write(w: Any) -> set[str]:
         )
     _figures(w, table, clean)
     _difficulty(w, res, info)
-    return set(info["scenario"])
 
 
-def _figures(w: Any, table: pd.DataFrame, clean: pd.DataFrame) -> None:
+def _figures(w: Writer, table: pd.DataFrame, clean: pd.DataFrame) -> None:
     import matplotlib.pyplot as plt
 
     for family, t in table.groupby("family"):
         if t["n"].nunique() < 2:
             continue
-        keep = _highlighted(t)
+        keep = _highlighted(t, w.res.networks)
         fig, axes = plt.subplots(1, 3, figsize=(15, 4.8))
         for solver, g in t.groupby("solver"):
             g = g.sort_values("n")
@@ -235,11 +229,11 @@ def _figures(w: Any, table: pd.DataFrame, clean: pd.DataFrame) -> None:
         plt.close(fig)
 
 
-def _difficulty(w: Any, res: Results, info: pd.DataFrame) -> None:
+def _difficulty(w: Writer, res: Results, info: pd.DataFrame) -> None:
     d = difficulty(res)
     if d.empty:
         return
-    steps = res.steps[res.steps["mode"] == "replay"]
+    steps = res.replay()
     ps = (
         steps.groupby(["scenario", "solver", "step"], observed=True)
         .agg(passed=("passed", "all"), native_time=("native_time", "median"))
@@ -270,10 +264,9 @@ def _difficulty(w: Any, res: Results, info: pd.DataFrame) -> None:
                 rows,
             )
         )
-    src = res.runs[
-        (res.runs["solver"] == storage.REFERENCE) & (res.runs["mode"] == "replay")
-    ].merge(info[["scenario", "n"]])
-    cl = res.runs[res.runs["mode"] == "closed_loop"]
+    src = res.replay(table="runs")
+    src = src[src["solver"] == storage.REFERENCE].merge(info[["scenario", "n"]])
+    cl = res.closed_loop(table="runs")
     cl = cl[cl["solver"] != storage.REFERENCE]
     if src.empty or cl.empty:
         return
@@ -303,4 +296,4 @@ def _difficulty(w: Any, res: Results, info: pd.DataFrame) -> None:
     )
 
 
-__all__ = ["by_n", "closed_loop_by_n", "difficulty", "scenario_info", "write"]
+__all__ = ["by_n", "closed_loop_by_n", "difficulty", "scenario_info", "section"]

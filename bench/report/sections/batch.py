@@ -14,8 +14,8 @@ from typing import Any
 
 import pandas as pd
 
-from ..errors import ReportError
-from ..experiments.batch import (
+from ...errors import ReportError
+from ...experiments.batch import (
     COLUMNS,
     GOALS_HEADER,
     HEADER,
@@ -27,7 +27,8 @@ from ..experiments.batch import (
     table_rows,
     with_defaults,
 )
-from .document import Heading, Para, Table
+from ..document import Heading, Para, Table
+from ..writer import Writer
 
 #: where the section looks inside a results folder
 THROUGHPUT = Path("batch") / "throughput.csv"
@@ -104,8 +105,8 @@ def figure(df: pd.DataFrame, network: str) -> Any:
     return fig
 
 
-def write(w: Any) -> None:
-    """Add the section to the report writer ``w`` (``build._Writer``) when its results
+def section(w: Writer) -> None:
+    """Add the section to the report writer ``w`` when its results
     folder holds ``batch/throughput.csv``."""
     path = Path(w.res.path) / THROUGHPUT
     if not path.is_file():

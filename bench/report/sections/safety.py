@@ -27,10 +27,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..errors import ReportError
-from ..results import Results
-from .document import Block, Heading, Para, Table
-from .formats import NA, mm, pct, us
+from ...errors import ReportError
+from ...results import Results
+from ..document import Block, Heading, Para, Table
+from ..formats import NA, mm, pct, us
+from ..writer import Writer
 from .formulations import kind_of
 
 #: the path-error goal where the free twin clears every obstacle by d_s (m)
@@ -50,14 +51,13 @@ def runs_frame(res: Results, profile: str) -> pd.DataFrame:
     runs = res.runs
     if runs.empty:
         return pd.DataFrame()
-    runs = runs[(runs["mode"] == "closed_loop") & (runs["profile"] == profile)].copy()
+    runs = res.closed_loop(profile, "runs").copy()
     if runs.empty:
         return pd.DataFrame()
     kinds = [kind_of(res, str(s)) for s in runs["scenario"]]
     runs["base"] = [b for b, _ in kinds]
     runs["kind"] = [k for _, k in kinds]
-    st = res.steps
-    st = st[(st["mode"] == "closed_loop") & (st["profile"] == profile)]
+    st = res.closed_loop(profile)
     g = st.groupby(["scenario", "solver"])
     infeasible = (st["status"] == "infeasible").groupby([st["scenario"], st["solver"]]).sum()
     p50 = g["call_time"].median()
@@ -320,7 +320,7 @@ def goal_text(goal: dict[str, Any]) -> str:
     return text + "."
 
 
-def section(by: pd.DataFrame, ref: pd.DataFrame, goal: dict[str, Any] | None) -> list[Block]:
+def blocks(by: pd.DataFrame, ref: pd.DataFrame, goal: dict[str, Any] | None) -> list[Block]:
     """The report's safety section: the table, the refusals, the path goal."""
     blocks: list[Block] = [
         Heading(2, HEADING),
@@ -366,10 +366,10 @@ def analyse(
     return by_formulation(frame), refusals(frame), path_goal(res, frame, twins)
 
 
-def write(w: Any) -> None:
-    """The report section (``bench.report.build``'s writer ``w``), per profile; nothing
+def section(w: Writer) -> None:
+    """The report section (``build.SECTIONS``), per profile; nothing
     for a run without several formulations."""
     for p in w.res.profiles:
         a = analyse(w.res, p)
         if a is not None:
-            w.add(*section(*a))
+            w.add(*blocks(*a))

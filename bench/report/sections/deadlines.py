@@ -12,15 +12,15 @@ from typing import TYPE_CHECKING
 
 import pandas as pd
 
-from .. import metrics
-from ..results import Results
-from .document import Heading, Para, Table
-from .formats import pct, us
-from .selection import run_title
+from ... import metrics
+from ...results import Results
+from ..document import Heading, Para, Table
+from ..formats import pct, us
+from ..selection import run_title
+from ..writer import Writer
 
 if TYPE_CHECKING:
-    from .build import _Writer
-    from .groups import SolverGroups
+    from ..groups import SolverGroups
 
 ANCHOR = "deadlines"
 
@@ -35,7 +35,7 @@ def qp_sizes(steps: pd.DataFrame) -> pd.Series:
 def frame(res: Results, profile: str) -> pd.DataFrame:
     """``deadline_shares`` of the replay steps of ``profile`` by n and solver, then over
     all n (``n`` = "all") when the run has several sizes."""
-    st = res.steps[(res.steps["mode"] == "replay") & (res.steps["profile"] == profile)]
+    st = res.replay(profile)
     if st.empty:
         return pd.DataFrame()
     st = st.assign(n=st["scenario"].map(qp_sizes(st)).astype(str))
@@ -73,7 +73,7 @@ def table(res: Results, profile: str, anchor: str) -> Table | None:
     )
 
 
-def section(w: "_Writer") -> None:
+def section(w: Writer) -> None:
     """The report section after the solvers at a glance (``build.SECTIONS``)."""
     tables = [
         table(w.res, p, ANCHOR if i == 0 else f"{ANCHOR}-{p}") for i, p in enumerate(w.res.profiles)
@@ -100,10 +100,10 @@ def fastest_within(
     call p50) that passes every replay step at n and whose call p99 is within the deadline,
     as its pooled summary row (``findings.replay_by_solver``: times in s), None when no
     solver does. The exact solver is the yardstick, not a contender."""
-    from .findings import replay_by_solver
-    from .groups import EXACT
+    from ..findings import replay_by_solver
+    from ..groups import EXACT
 
-    st = res.steps[(res.steps["mode"] == "replay") & (res.steps["profile"] == profile)]
+    st = res.replay(profile)
     if st.empty:
         return {}
     sizes = qp_sizes(st)

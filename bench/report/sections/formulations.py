@@ -29,9 +29,10 @@ import pandas as pd
 
 from scenarios import FORMULATIONS as KINDS
 
-from ..results import Results
-from .document import Block, Heading, Para, Table
-from .formats import NA, count, mm, pct, ratio, us
+from ...results import Results
+from ..document import Block, Heading, Para, Table
+from ..formats import NA, count, mm, pct, ratio, us
+from ..writer import Writer
 
 #: the kind a scenario has when meta.json records none (results from before the axis)
 DEFAULT_KIND = "fuzzy_weighting"
@@ -82,10 +83,8 @@ def closed_loop_frame(res: Results, profile: str) -> pd.DataFrame:
     runs = res.runs
     if ax.empty or runs.empty:
         return pd.DataFrame()
-    runs = runs[(runs["mode"] == "closed_loop") & (runs["profile"] == profile)]
-    runs = runs.merge(ax, on="scenario")
-    summ = res.summary
-    sel = summ[(summ["mode"] == "closed_loop") & (summ["profile"] == profile)]
+    runs = res.closed_loop(profile, "runs").merge(ax, on="scenario")
+    sel = res.closed_loop(profile, "summary")
     p50 = {
         (str(sc), str(so)): float(t)
         for sc, so, t in zip(sel["scenario"], sel["solver"], sel["p50_call_time"])
@@ -105,7 +104,7 @@ def replay_frame(res: Results, profile: str) -> pd.DataFrame:
     summ = res.summary
     if ax.empty or summ.empty:
         return pd.DataFrame()
-    s = summ[(summ["mode"] == "replay") & (summ["profile"] == profile)]
+    s = res.replay(profile, "summary")
     return s.merge(ax, on="scenario").reset_index(drop=True)
 
 
@@ -241,7 +240,7 @@ def replay_table(rp: pd.DataFrame, base: str, profile: str) -> Table:
     )
 
 
-def section(res: Results) -> list[Block]:
+def blocks(res: Results) -> list[Block]:
     """The formulation section's blocks (empty when the run has no formulation axis)."""
     ax = axis(res)
     if ax.empty:
@@ -267,3 +266,9 @@ def section(res: Results) -> list[Block]:
         if not rp.empty:
             blocks += [replay_table(rp, b, p) for b in dict.fromkeys(rp["base"])]
     return blocks
+
+
+def section(w: Writer) -> None:
+    """The formulation kinds side by side (``build.SECTIONS``); nothing for a run with
+    one kind per scenario."""
+    w.add(*blocks(w.res))
