@@ -9,7 +9,6 @@ Links and joints are numbered from 1 in the claims and in every message, as in t
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -18,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import DataFileError
+from .claims_file import read_claims
 
 CLAIMS_FILE = Path(__file__).with_name("claims.toml")
 #: each kind's parameters: (required, optional); anything else in an entry is refused
@@ -92,28 +92,19 @@ def _check_params(path: Path, i: int, cid: str, kind: str, params: dict[str, Any
 
 def load_claims(path: Path | str = CLAIMS_FILE) -> list[Claim]:
     """Read the claims file; DataFileError (a ValueError) naming the entry and key on bad input."""
-    path = Path(path)
-    data = tomllib.loads(path.read_text())
-    defaults = data.get("defaults", {})
+    read = read_claims(path, ("id", "scenario", "text", "kind"), KINDS, tables=("defaults",))
+    defaults = read.tables["defaults"]
     for key in sorted(set(defaults) - DEFAULT_KEYS):
         raise DataFileError(
-            f"{path}: defaults.{key} = {defaults[key]!r}; valid: {', '.join(sorted(DEFAULT_KEYS))}"
+            f"{read.path}: defaults.{key} = {defaults[key]!r}; valid: "
+            f"{', '.join(sorted(DEFAULT_KEYS))}"
         )
     out = []
-    for i, entry in enumerate(data.get("claim", [])):
-        for key in ("id", "scenario", "text", "kind"):
-            if key not in entry:
-                raise DataFileError(f"{path}: claim[{i}] lacks {key!r}")
-        if entry["kind"] not in KINDS:
-            raise DataFileError(
-                f"{path}: claim[{i}] ({entry['id']}): kind {entry['kind']!r}; valid: "
-                f"{', '.join(KINDS)}"
-            )
-        params = {k: v for k, v in entry.items() if k not in ("id", "scenario", "text", "kind")}
-        _check_params(path, i, entry["id"], entry["kind"], params)
-        taken = PARAMS[entry["kind"]][0] | PARAMS[entry["kind"]][1]
-        params = {**{k: v for k, v in defaults.items() if k in taken}, **params}
-        out.append(Claim(entry["id"], entry["scenario"], entry["text"], entry["kind"], params))
+    for e in read.entries:
+        _check_params(read.path, e.index, e.id, e.kind, e.params)
+        taken = PARAMS[e.kind][0] | PARAMS[e.kind][1]
+        params = {**{k: v for k, v in defaults.items() if k in taken}, **e.params}
+        out.append(Claim(e.id, e.fields["scenario"], e.fields["text"], e.kind, params))
     return out
 
 

@@ -13,7 +13,6 @@ many iterations. With no literature case in the results the section adds nothing
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Protocol
@@ -23,6 +22,7 @@ import pandas as pd
 
 from ..errors import DataFileError
 from ..results import SOURCE, Results
+from .claims_file import check_param_keys, read_claims
 from .document import Block, Heading, Para, Table
 from .formats import iters, pct, us
 
@@ -101,42 +101,14 @@ def _param(where: str, kind: str, key: str, value: Any, want: type) -> Any:
 def load_claims(path: Path | str = CLAIMS_FILE) -> list[LitClaim]:
     """Read the claims file; DataFileError (a ValueError) naming the file, the entry, the
     key and the value on bad input."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise DataFileError(f"{path}: not valid TOML ({exc})") from None
-    for key in sorted(set(data) - {"claim"}):
-        raise DataFileError(f"{path}: {key} = {data[key]!r}; the file holds [[claim]] only")
-    out, seen = [], set()
-    for i, entry in enumerate(data.get("claim", [])):
-        where = f"{path}: claim[{i}]"
-        for key in ENTRY_KEYS:
-            if key not in entry:
-                raise DataFileError(f"{where} lacks {key!r}")
-            if not (isinstance(entry[key], str) and entry[key]):
-                raise DataFileError(f"{where}: {key} = {entry[key]!r}; a non-empty string")
-        where = f"{where} ({entry['id']})"
-        if entry["id"] in seen:
-            raise DataFileError(f"{where}: id = {entry['id']!r} is used twice")
-        seen.add(entry["id"])
-        kind = entry["kind"]
-        if kind not in KINDS:
-            raise DataFileError(f"{where}: kind = {kind!r}; valid: {', '.join(KINDS)}")
-        required, optional = PARAMS[kind]
-        params = {k: v for k, v in entry.items() if k not in ENTRY_KEYS}
-        for key in sorted(set(required) - set(params)):
-            raise DataFileError(f"{where}: kind {kind!r} needs {key!r}")
-        for key in sorted(set(params) - set(required) - set(optional)):
-            raise DataFileError(
-                f"{where}: {key} = {params[key]!r} is not a key of kind {kind!r} "
-                f"(keys: {', '.join(sorted(required | optional)) or 'none'})"
-            )
+    out = []
+    for e in read_claims(path, ENTRY_KEYS, KINDS).entries:
+        required, optional = PARAMS[e.kind]
+        check_param_keys(e.where, e.kind, e.params, required, optional)
         types = {**required, **optional}
-        params = {k: _param(where, kind, k, v, types[k]) for k, v in params.items()}
-        out.append(
-            LitClaim(entry["id"], entry["scenario"], entry["paper"], entry["text"], kind, params)
-        )
+        params = {k: _param(e.where, e.kind, k, v, types[k]) for k, v in e.params.items()}
+        f = e.fields
+        out.append(LitClaim(f["id"], f["scenario"], f["paper"], f["text"], e.kind, params))
     return out
 
 
