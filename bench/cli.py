@@ -48,6 +48,8 @@ _positive_float = number(float, lambda v: 0 < v < float("inf"), "a positive numb
 #: most seeds one --seeds may name: each is a generated scenario and its jobs (the
 #: shipped suites use 50)
 MAX_SEEDS = 1000
+#: seconds per job before its worker is killed, for a suite that sets no timeout
+DEFAULT_TIMEOUT = 120.0
 
 
 def _scheduler_address(text: str) -> str:
@@ -196,8 +198,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--timeout",
         type=_positive_float,
-        default=120.0,
-        help="seconds per job before its worker is killed (default 120)",
+        default=None,
+        help="seconds per job before its worker is killed, the job then recorded timed_out "
+        f"(default: the suite's timeout, else {DEFAULT_TIMEOUT:g})",
     )
     r.add_argument(
         "--jobs",
@@ -499,7 +502,7 @@ def plan_from_args(args: argparse.Namespace, api: ScenarioAPI) -> RunPlan:
         repeats=pick("repeats", get_suite(suite).repeats),
         warmup_steps=pick("warmup", 10),
         pass_budget=pick("pass_budget", 1.0),
-        timeout=args.timeout,
+        timeout=pick("timeout", get_suite(suite).timeout or DEFAULT_TIMEOUT),
         parallel=args.jobs,
         seed=pick("seed", 0),
         quiet=args.quiet,

@@ -27,6 +27,7 @@ __all__ = [
     "SUITES_FILE",
     "FamilySeeds",
     "Job",
+    "JobSet",
     "SelectionError",
     "Suite",
     "get_suite",
@@ -54,6 +55,18 @@ class FamilySeeds:
 
 
 @dataclass(frozen=True)
+class JobSet:
+    """Jobs a suite runs beside its own lists (``[[suites.NAME.also]]``): these solvers,
+    profiles and modes on ``scenarios`` (empty: the suite's), e.g. a setting that only
+    some solvers take, as a profile, for those solvers alone."""
+
+    solvers: tuple[str, ...]
+    profiles: tuple[str, ...]
+    modes: tuple[str, ...]
+    scenarios: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
 class Suite:
     name: str
     description: str
@@ -74,6 +87,12 @@ class Suite:
     #: the generated families, each with its seeds and n: ``family``/``seeds``/``n`` as
     #: one entry, or the suite's ``families`` tables; empty for a suite of named scenarios
     families: tuple[FamilySeeds, ...] = ()
+    #: seconds per job before its worker is killed and the job recorded ``timed_out``
+    #: (``bench run --timeout`` replaces it); None: the command line's default
+    timeout: float | None = None
+    #: job sets beside the suite's own lists, on the same scenarios (``JobSet``); an
+    #: explicit --solver or --profile replaces them with the suite's lists
+    also: tuple[JobSet, ...] = ()
 
     def __post_init__(self) -> None:
         if self.family is not None and not self.families:  # one family, as before
@@ -116,7 +135,10 @@ _SUITE_KEYS: dict[str, type | tuple[type, ...]] = {
     "n": list,
     "formulations": list,
     "families": list,
+    "timeout": (int, float),
+    "also": list,
 }
+_ALSO_KEYS = ("solvers", "profiles", "modes", "scenarios")
 _FAMILY_KEYS: dict[str, type | tuple[type, ...]] = {"family": str, "seeds": (list, str), "n": list}
 
 
@@ -154,6 +176,9 @@ def load_suites(path: Path = SUITES_FILE) -> tuple[dict[str, Suite], float]:
         if bad_modes or t["repeats"] < 1:
             key, val = ("modes", t["modes"]) if bad_modes else ("repeats", t["repeats"])
             raise bad(f"suites.{name}.{key}", val, f"modes in {list(MODES)}, repeats >= 1")
+        timeout = t.get("timeout")
+        if timeout is not None and (isinstance(timeout, bool) or not timeout > 0):
+            raise bad(f"suites.{name}.timeout", timeout, "a number of seconds > 0")
         seeds, ns = _seeds_and_n(path, f"suites.{name}", t)
         fams = _families(path, name, t["families"]) if "families" in t else ()
 
@@ -174,6 +199,8 @@ def load_suites(path: Path = SUITES_FILE) -> tuple[dict[str, Suite], float]:
             n=ns,
             formulations=_kinds(path, name, t.get("formulations", [])),
             families=fams,
+            timeout=None if timeout is None else float(timeout),
+            also=_also(path, name, t.get("also", []), tuple(t.get("scenarios", ()))),
         )
     return out, float(threshold) * 1e-3
 
@@ -234,6 +261,47 @@ def _families(path: Path, suite: str, tables: list[Any]) -> tuple[FamilySeeds, .
             raise SelectionError(f"{path}: {where}.family = {fam!r}: expected each family once")
         seeds, ns = _seeds_and_n(path, where, t)
         out.append(FamilySeeds(fam, seeds, ns))
+    return tuple(out)
+
+
+def _also(path: Path, suite: str, tables: list[Any], own: tuple[str, ...]) -> tuple[JobSet, ...]:
+    """A suite's ``[[also]]`` tables: each a non-empty list of solver names, of profile
+    names and of modes, and optionally of scenarios among the suite's (solver and profile
+    names are checked when the suite is resolved, as its own)."""
+    out = []
+    for i, t in enumerate(tables):
+        where = f"suites.{suite}.also[{i}]"
+        if not isinstance(t, dict):
+            raise SelectionError(f"{path}: {where} = {t!r}: expected a table")
+        for key in sorted(set(t) - set(_ALSO_KEYS)):
+            raise SelectionError(
+                f"{path}: {where}.{key} = {t[key]!r}: expected one of {list(_ALSO_KEYS)}"
+            )
+        for key in (k for k in _ALSO_KEYS if k in t or k != "scenarios"):
+            v = t.get(key)
+            if not (isinstance(v, list) and v and all(isinstance(x, str) for x in v)):
+                raise SelectionError(
+                    f"{path}: {where}.{key} = {v!r}: expected a non-empty list of names"
+                )
+        bad_modes = [m for m in t["modes"] if m not in MODES]
+        if bad_modes:
+            raise SelectionError(
+                f"{path}: {where}.modes = {t['modes']!r}: expected modes in {list(MODES)}"
+            )
+        foreign = [n for n in t.get("scenarios", []) if n not in own]
+        if foreign:
+            raise SelectionError(
+                f"{path}: {where}.scenarios = {t['scenarios']!r}: expected names among the "
+                f"suite's scenarios {list(own)}"
+            )
+        out.append(
+            JobSet(
+                tuple(t["solvers"]),
+                tuple(t["profiles"]),
+                tuple(t["modes"]),
+                tuple(t.get("scenarios", ())),
+            )
+        )
     return tuple(out)
 
 
@@ -354,4 +422,17 @@ def resolve(
         for pr in profs
         for so in names
     }
+    if not (explicit_solvers or split_values(profiles)):
+        for extra in s.also:
+            extra_names = resolve_solvers(extra.solvers, skip_unavailable=s.skip_unavailable)
+            extra_profs = resolve_profiles(extra.profiles)
+            extra_scen = [n for n in scen if not extra.scenarios or n in extra.scenarios]
+            jobs |= {
+                Job(sc, md, pr, so)
+                for sc in dict.fromkeys(extra_scen)
+                for md in extra.modes
+                if md in mds  # --mode narrows them as it does the suite's own
+                for pr in extra_profs
+                for so in extra_names
+            }
     return sorted(jobs)

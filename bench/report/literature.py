@@ -309,6 +309,201 @@ def convergence_table(res: Results, names: list[str]) -> Table | None:
     )
 
 
+def _noise(res: Results, solver: str, profile: str) -> dict[str, Any]:
+    """The noise settings (``noise``, ``noise_level``, ...) the run of ``solver`` under
+    ``profile`` had, as meta.json records them; empty where it had none."""
+    settings = res.meta.get("solvers", {}).get(solver, {}).get("settings", {}).get(profile, {})
+    kind = settings.get("noise", "none") if isinstance(settings, dict) else "none"
+    return {} if kind == "none" else dict(settings)
+
+
+def _noise_finding(errors: np.ndarray, accepted: float, base_max: float | None) -> str:
+    """One line on a noisy run's figures: whose steps drove the loop, and the error against
+    the same network's run without noise (mm; None when that run is absent)."""
+    if accepted == 0.0:
+        return (
+            "every answer refused: the loop's fallback drove every step, so the error is the "
+            "fallback's, not the network's"
+        )
+    head = (
+        "every answer accepted"
+        if accepted == 1.0
+        else f"{pct(1.0 - accepted)} of the answers refused (the fallback drove those steps)"
+    )
+    if base_max is None:
+        return head
+    worst = float(errors.max())
+    if worst <= 1.01 * base_max:
+        return f"{head}; largest error within 1% of the run without noise ({base_max:.4f} mm)"
+    return (
+        f"{head}; largest error {worst / base_max:.2f} x the run without noise ({base_max:.4f} mm)"
+    )
+
+
+def noise_table(res: Results, names: list[str]) -> Table | None:
+    """Per literature network and noise setting (a profile whose settings inject noise,
+    meta.json), over its closed loops of the literature cases: the path error's median and
+    largest value, the share of steps whose answer the loop accepted, the fallback steps,
+    the statuses; beside it, the same network's runs without noise (profile mid) on the
+    same cases. None when the results hold no noisy run."""
+    jobs = res.jobs
+    cl = jobs[(jobs["mode"] == "closed_loop") & jobs["scenario"].isin(names)]
+    noisy = sorted(
+        {(str(s), str(p)) for s, p in zip(cl["solver"], cl["profile"]) if _noise(res, s, p)}
+    )
+    if not noisy:
+        return None
+    rows = []
+    for solver in _order(sorted({s for s, _ in noisy})):
+        cases = sorted(
+            {
+                n
+                for s, p, n in cl[["solver", "profile", "scenario"]].itertuples(False)
+                if s == solver and (s, p) in noisy
+            }
+        )
+        base = _noise_row(res, solver, "mid", cases)
+        base_max = float(base[0].max()) if base is not None else None
+        if base is not None:
+            rows.append(
+                _noise_cells(solver, "mid", "none", cases, *base, "the same cases without noise")
+            )
+        for _, profile in (x for x in noisy if x[0] == solver):
+            cfg = _noise(res, solver, profile)
+            got = _noise_row(res, solver, profile, cases)
+            label = (
+                f"{cfg['noise']} {cfg.get('noise_level', 0.0):g} (seed {cfg.get('noise_seed', 0)})"
+            )
+            if got is None:
+                rows.append(
+                    [
+                        solver,
+                        profile,
+                        label,
+                        ", ".join(cases),
+                        "-",
+                        "-",
+                        "-",
+                        "-",
+                        _job_outcomes(cl, solver, profile),
+                        "no trajectory: the job did not finish",
+                    ]
+                )
+                continue
+            finding = _noise_finding(got[0], got[1], base_max)
+            rows.append(_noise_cells(solver, profile, label, cases, *got, finding))
+    return Table(
+        "Noise injected into the literature networks' dynamics: closed-loop path error",
+        [
+            "network",
+            "profile",
+            "noise (field units)",
+            "cases",
+            "path error p50 (mm)",
+            "path error max (mm)",
+            "answers accepted",
+            "fallback steps",
+            "statuses",
+            "finding",
+        ],
+        rows,
+        ["l", "l", "l", "l", "r", "r", "r", "r", "l", "l"],
+        note="Noise as that literature tests it (solvers/networks/literature.py, settings "
+        "noise, noise_level, noise_seed; profiles noise_constant and noise_bounded, "
+        "solvers/profiles.toml): constant, entry j drawn once in [-level, level]; bounded, "
+        "level sin(phi_j + t). Answers accepted: steps where the loop used the network's "
+        "answer rather than its fallback (scenarios/loop.py); an accepted answer may be "
+        "inaccurate (judged against the profile's 1e-6). Path errors pooled over the cases' "
+        "steps.",
+    )
+
+
+def _noise_row(
+    res: Results, solver: str, profile: str, cases: list[str]
+) -> tuple[np.ndarray, float, int, str] | None:
+    """Path errors (mm), accepted share, fallback steps and statuses of the closed loops
+    of ``solver`` under ``profile`` on ``cases``; None when none of them is in ``res``."""
+    frames = [res.trajectory(n, solver, profile, "closed_loop") for n in cases]
+    got = [f for f in frames if f is not None and not f.empty]
+    if not got:
+        return None
+    f = pd.concat(got, ignore_index=True)
+    errors = f["path_error"].to_numpy(dtype=float) * 1e3
+    fallback = (
+        f["fallback"].fillna(False).astype(bool)
+        if "fallback" in f
+        else pd.Series(False, index=f.index)
+    )
+    counts = f["status"].astype(str).value_counts() if "status" in f else pd.Series(dtype=int)
+    statuses = ", ".join(f"{k} {v}" for k, v in counts.items())
+    return errors, float(1.0 - fallback.mean()), int(fallback.sum()), statuses
+
+
+def _noise_cells(
+    solver: str,
+    profile: str,
+    label: str,
+    cases: list[str],
+    errors: np.ndarray,
+    accepted: float,
+    fallbacks: int,
+    statuses: str,
+    finding: str,
+) -> list[str]:
+    return [
+        solver,
+        profile,
+        label,
+        ", ".join(cases),
+        f"{np.median(errors):.4f}",
+        f"{errors.max():.4f}",
+        pct(accepted),
+        str(fallbacks),
+        statuses,
+        finding,
+    ]
+
+
+def _job_outcomes(cl: pd.DataFrame, solver: str, profile: str) -> str:
+    """The ledger outcomes of ``solver``'s jobs under ``profile`` (e.g. timed_out 2)."""
+    sel = cl[(cl["solver"] == solver) & (cl["profile"] == profile)]
+    return ", ".join(f"{k} {v}" for k, v in sel["outcome"].astype(str).value_counts().items())
+
+
+def unfinished_table(res: Results, names: list[str]) -> Table | None:
+    """The literature cases' jobs whose ledger outcome is not ``done`` (a solver out of
+    its job time limit is ``timed_out``), per solver, profile, mode and outcome, so that a
+    solver missing from the tables above shows why. None when every job finished."""
+    jobs = res.jobs
+    sel = jobs[jobs["scenario"].isin(names) & (jobs["outcome"].astype(str) != "done")]
+    if sel.empty:
+        return None
+    rows = []
+    keys = ["solver", "profile", "mode", "outcome"]
+    for (solver, profile, mode, outcome), g in sel.groupby(keys, sort=True):
+        rows.append(
+            [
+                str(solver),
+                str(profile),
+                str(mode),
+                str(outcome),
+                str(len(g)),
+                ", ".join(sorted(map(str, g["scenario"]))),
+                str(g["message"].iloc[0]) if "message" in g else "",
+            ]
+        )
+    return Table(
+        f"Jobs of the literature cases that did not finish: {len(sel)} of "
+        f"{int(jobs['scenario'].isin(names).sum())}",
+        ["solver", "profile", "mode", "outcome", "jobs", "cases", "message (first)"],
+        rows,
+        ["l", "l", "l", "l", "r", "l", "l"],
+        note="timed_out: the job ran past the suite's job time limit (bench/suites.toml, "
+        "timeout; `bench run --timeout`) and its worker was killed; its rows are absent "
+        "from the tables above.",
+    )
+
+
 def section(w: Writer, claims_file: Path = CLAIMS_FILE) -> None:
     """Add the section when the results hold a literature case; else nothing."""
     import scenarios
@@ -385,3 +580,5 @@ def section(w: Writer, claims_file: Path = CLAIMS_FILE) -> None:
             )
         )
     w.add(convergence_table(res, names))
+    w.add(noise_table(res, names))
+    w.add(unfinished_table(res, names))

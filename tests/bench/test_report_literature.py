@@ -193,3 +193,141 @@ def test_a_literature_case_without_a_copy_links_its_shipped_file(tmp_path):
     res = SimpleNamespace(path=tmp_path, meta={})  # a folder with no copies, no reproducers
     found = failures.reproducer(res, "lit_pa10_window", "lit_pa10_window/osqp/mid/replay")
     assert found == LITERATURE_DIR / "lit_pa10_window.toml"
+
+
+# ------------------------------------------------------------------ noise and unfinished jobs
+
+
+def loop(errors_mm: list[float], fallback: list[bool], status: str) -> pd.DataFrame:
+    """A closed loop's trajectory rows: path errors (mm), fallbacks and one status."""
+    return pd.DataFrame(
+        {
+            "path_error": np.asarray(errors_mm) * 1e-3,
+            "fallback": fallback,
+            "status": [status] * len(errors_mm),
+        }
+    )
+
+
+class FakeResults:
+    """What the noise and unfinished tables read: the ledger, meta.json's solver settings
+    and the trajectories by (scenario, solver, profile, mode)."""
+
+    def __init__(self, runs: dict[tuple[str, str, str], pd.DataFrame | None], outcomes=None):
+        outcomes = outcomes or {}
+        self.runs = runs
+        self.jobs = pd.DataFrame(
+            [
+                {
+                    "scenario": sc,
+                    "solver": so,
+                    "profile": pr,
+                    "mode": "closed_loop",
+                    "outcome": outcomes.get((sc, so, pr), "done"),
+                    "message": "no result within the time limit of 120 s (worker killed)"
+                    if (sc, so, pr) in outcomes
+                    else "",
+                }
+                for sc, so, pr in runs
+            ]
+        )
+        noise = {"noise_level": 1e-3, "noise_seed": 0}
+        self.meta = {
+            "solvers": {
+                so: {
+                    "settings": {
+                        "mid": {},
+                        "noise_constant": {"noise": "constant", **noise},
+                        "noise_bounded": {"noise": "bounded", **noise},
+                    }
+                }
+                for _, so, _ in runs
+            }
+        }
+
+    def trajectory(self, scenario: str, solver: str, profile: str, mode: str):
+        return self.runs.get((scenario, solver, profile)) if mode == "closed_loop" else None
+
+
+def test_the_noise_table_gives_error_acceptance_and_fallbacks_per_network_and_noise():
+    net, case = "dual-neural-network", "lit_pa10_circle_rmp"
+    base = loop([0.1, 0.2, 0.3], [False] * 3, "optimal")
+    const = loop([0.1, 0.2, 0.9], [False] * 3, "inaccurate")
+    bounded = loop([0.1, 0.2, 0.3], [True, True, False], "max_iter")
+    refused = loop([0.1, 0.2, 0.3], [True] * 3, "max_iter")
+    res = FakeResults(
+        {
+            (case, net, "mid"): base,
+            (case, net, "noise_constant"): const,
+            (case, net, "noise_bounded"): bounded,
+            (case, "lvi-primal-dual-neural-network", "noise_bounded"): refused,
+            (case, "daqp", "mid"): base,  # no noise: not in the table
+        }
+    )
+    table = literature.noise_table(res, [case])
+    assert table is not None
+    rows = {(r[0], r[1]): r for r in table.rows}
+    assert set(rows) == {
+        (net, "mid"),
+        (net, "noise_constant"),
+        (net, "noise_bounded"),
+        ("lvi-primal-dual-neural-network", "noise_bounded"),
+    }
+    head = table.header
+    col = {h: head.index(h) for h in head}
+    r = rows[(net, "noise_constant")]
+    assert r[col["noise (field units)"]] == "constant 0.001 (seed 0)"
+    assert float(r[col["path error p50 (mm)"]]) == pytest.approx(0.2)
+    assert float(r[col["path error max (mm)"]]) == pytest.approx(0.9)
+    assert r[col["fallback steps"]] == "0"
+    assert "every answer accepted" in r[col["finding"]]
+    assert "3.00 x the run without noise" in r[col["finding"]]
+    r = rows[(net, "noise_bounded")]
+    assert r[col["fallback steps"]] == "2" and r[col["statuses"]] == "max_iter 3"
+    assert "refused" in r[col["finding"]] and "within 1%" in r[col["finding"]]
+    r = rows[("lvi-primal-dual-neural-network", "noise_bounded")]
+    assert "every answer refused" in r[col["finding"]]
+    # no noisy run: no table
+    assert literature.noise_table(FakeResults({(case, "daqp", "mid"): base}), [case]) is None
+
+
+def test_a_timed_out_job_shows_as_such_not_vanishes():
+    case = "lit_pa10_circle_rmp"
+    res = FakeResults(
+        {(case, "cvxpy-scs", "mid"): None, (case, "daqp", "mid"): loop([0.1], [False], "x")},
+        outcomes={(case, "cvxpy-scs", "mid"): "timed_out"},
+    )
+    table = literature.unfinished_table(res, [case])
+    assert table is not None and "1 of 2" in table.title
+    [row] = table.rows
+    assert row[:5] == ["cvxpy-scs", "mid", "closed_loop", "timed_out", "1"]
+    assert "time limit" in row[-1]
+    everything_done = FakeResults({(case, "daqp", "mid"): loop([0.1], [False], "x")})
+    assert literature.unfinished_table(everything_done, [case]) is None
+    # a noisy job that did not finish keeps its row in the noise table
+    res = FakeResults(
+        {(case, "dual-neural-network", "noise_bounded"): None},
+        outcomes={(case, "dual-neural-network", "noise_bounded"): "timed_out"},
+    )
+    [row] = literature.noise_table(res, [case]).rows
+    assert "timed_out 1" in row and "did not finish" in row[-1]
+
+
+def test_the_noise_table_renders_on_a_tiny_run(tmp_path):
+    out = tmp_path / "run"
+    cmd = [
+        sys.executable, "-m", "bench", "run", "--suite", "literature",
+        "--scenario", "lit_planar6_rmp", "--solver", "dual-neural-network",
+        "--profile", "mid,noise_constant", "--mode", "closed_loop",
+        "--out", str(out), "--quiet",
+    ]  # fmt: skip
+    proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    w = FakeWriter(read_results(out))
+    literature.section(w)
+    [noise] = [b for b in w.blocks if isinstance(b, Table) and b.title.startswith("Noise")]
+    assert [(r[0], r[1]) for r in noise.rows] == [
+        ("dual-neural-network", "mid"),
+        ("dual-neural-network", "noise_constant"),
+    ]
+    assert noise.rows[1][2] == "constant 0.001 (seed 0)"

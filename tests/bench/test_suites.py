@@ -8,6 +8,7 @@ import solvers
 from bench import suites
 from bench.errors import SelectionError
 from bench.suites import Job, resolve
+from solvers.profiles import settings_for
 
 PAPER_SCENARIOS = ["case_i", "case_i_free", "case_ii", "case_ii_free"]
 
@@ -191,3 +192,124 @@ def test_the_safety_suite_is_data():
     assert [f.family for f in s.families] == ["random", "scale", "panda", "pa10"]
     assert s.modes == ("closed_loop",) and s.repeats == 1 and "reference" in s.solvers
     assert "fuzzy_weighting" in s.formulations  # the paper's, beside the others
+
+
+# ------------------------------------------------------------------ the literature suite
+
+# the qpsolvers front end's duplicates of the direct adapters, cut from the literature
+# suite to bound its time (bench/suites.toml says why)
+QPSOLVERS_DUPLICATES = {
+    "qpsolvers-clarabel",
+    "qpsolvers-daqp",
+    "qpsolvers-highs",
+    "qpsolvers-osqp",
+    "qpsolvers-piqp",
+    "qpsolvers-proxqp",
+    "qpsolvers-quadprog",
+}
+LIT = suites.SUITES["literature"]
+
+
+def test_the_literature_suite_runs_every_registered_solver_but_the_qpsolvers_duplicates():
+    registered = set(solvers.available()) | set(solvers.unavailable())
+    assert QPSOLVERS_DUPLICATES <= registered  # each cut one is a real duplicate name
+    assert {d.removeprefix("qpsolvers-") for d in QPSOLVERS_DUPLICATES} <= registered
+    assert set(LIT.solvers) == registered - QPSOLVERS_DUPLICATES
+    assert LIT.timeout is not None and LIT.timeout > 0
+    jobs = resolve("literature", valid_scenarios=list(LIT.scenarios))
+    mid = [j for j in jobs if j.profile == "mid"]
+    avail = set(LIT.solvers) & set(solvers.available())
+    assert {(j.scenario, j.solver, j.mode) for j in mid} == {
+        (sc, so, md) for sc in LIT.scenarios for so in avail for md in ("replay", "closed_loop")
+    }
+
+
+def test_the_literature_suite_adds_its_noise_jobs_for_the_literature_networks_alone():
+    from bench.report.literature import LITERATURE_NETWORKS
+
+    jobs = resolve("literature", valid_scenarios=list(LIT.scenarios))
+    noisy = [j for j in jobs if j.profile != "mid"]
+    [extra] = LIT.also
+    assert {(j.solver, j.profile, j.mode, j.scenario) for j in noisy} == {
+        (so, pr, "closed_loop", sc)
+        for so in LITERATURE_NETWORKS
+        for pr in ("noise_constant", "noise_bounded")
+        for sc in extra.scenarios
+    }
+    for j in noisy:  # the profile injects noise into that network, seeded
+        got = settings_for(j.solver, j.profile)
+        assert got["noise"] == j.profile.removeprefix("noise_") and "noise_seed" in got
+    # an explicit solver or profile list replaces the suite's lists, its extras included;
+    # --mode narrows them as it does the suite's own
+    valid = list(LIT.scenarios)
+    only = resolve("literature", solver_names=["dual-neural-network"], valid_scenarios=valid)
+    assert {j.profile for j in only} == {"mid"}
+    assert {j.profile for j in resolve("literature", profiles=["mid"], valid_scenarios=valid)} == {
+        "mid"
+    }
+    replay = resolve("literature", modes=["replay"], valid_scenarios=valid)
+    assert {j.profile for j in replay} == {"mid"}
+    narrowed = resolve("literature", scenarios=["lit_planar6_rmp"], valid_scenarios=valid)
+    assert {j.profile for j in narrowed} == {"mid"}
+
+
+_ALSO = """
+[reproducers]
+max_path_error_mm = 1.0
+
+[suites.one]
+description = "one"
+scenarios = ["case_i", "case_ii"]
+solvers = ["reference"]
+profiles = ["mid"]
+modes = ["closed_loop"]
+repeats = 1
+timeout = 30
+
+[[suites.one.also]]
+scenarios = ["case_i"]
+solvers = ["reference"]
+profiles = ["high"]
+modes = ["replay"]
+"""
+
+
+def test_a_suite_reads_its_timeout_and_job_sets(tmp_path):
+    s = suites.load_suites(_suites_file(tmp_path, _ALSO))[0]["one"]
+    assert s.timeout == 30.0
+    assert s.also == (suites.JobSet(("reference",), ("high",), ("replay",), ("case_i",)),)
+    assert suites.SUITES["paper"].timeout is None and suites.SUITES["paper"].also == ()
+
+
+@pytest.mark.parametrize(
+    "old,new,match",
+    [
+        ("timeout = 30", "timeout = 0", r"suites.one.timeout = 0"),
+        ("timeout = 30", 'timeout = "long"', r"suites.one.timeout = 'long'"),
+        ('profiles = ["high"]', "profiles = []", r"suites.one.also\[0\].profiles = \[\]"),
+        ('modes = ["replay"]', 'modes = ["open"]', r"suites.one.also\[0\].modes = \['open'\]"),
+        ('scenarios = ["case_i"]\nsolvers', 'scenarios = ["x"]\nsolvers', r"also\[0\].scenarios"),
+        ('modes = ["replay"]', 'modes = ["replay"]\nrepeats = 2', r"also\[0\].repeats = 2"),
+    ],
+)
+def test_a_bad_timeout_or_job_set_names_file_key_value(tmp_path, old, new, match):
+    assert old in _ALSO
+    f = _suites_file(tmp_path, _ALSO.replace(old, new, 1))
+    with pytest.raises(SelectionError, match=rf"suites.toml: .*{match}"):
+        suites.load_suites(f)
+
+
+def test_the_cli_takes_the_suites_timeout_unless_given(tmp_path):
+    import scenarios
+    from bench import cli
+
+    def plan(*more: str):
+        argv = ["run", "--suite", "literature", "--scenario", "lit_planar6_rmp"]
+        argv += ["--solver", "reference", "--out", str(tmp_path / "o"), *more]
+        return cli.plan_from_args(cli.build_parser().parse_args(argv), scenarios)
+
+    assert plan().opts.timeout == LIT.timeout
+    assert plan("--timeout", "7").opts.timeout == 7.0
+    argv = ["run", "--scenario", "case_i", "--solver", "reference", "--out", str(tmp_path / "p")]
+    paper = cli.plan_from_args(cli.build_parser().parse_args(argv), scenarios)
+    assert paper.opts.timeout == cli.DEFAULT_TIMEOUT
