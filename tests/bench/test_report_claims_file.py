@@ -7,7 +7,8 @@ from __future__ import annotations
 import pytest
 
 from bench.errors import DataFileError
-from bench.report import claims, literature
+from bench.report import claims
+from bench.report.sections import literature
 
 PAPER = '[[claim]]\nid = "a"\nscenario = "s"\ntext = "t"\nkind = "tracking"\nmax_error_mm = 1\n'
 LIT = (

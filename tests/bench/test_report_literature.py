@@ -1,4 +1,4 @@
-"""bench.report.literature: the literature's claims as data (the shipped file parses, bad
+"""bench.report.sections.literature: the literature's claims as data (the shipped file parses, bad
 entries name file, entry, key and value), each kind of check on hand-made frames with
 known answers, and the report section on a tiny real run."""
 

@@ -225,7 +225,7 @@ def test_the_literature_suite_runs_every_registered_solver_but_the_qpsolvers_dup
 
 
 def test_the_literature_suite_adds_its_noise_jobs_for_the_literature_networks_alone():
-    from bench.report.literature import LITERATURE_NETWORKS
+    from bench.report.sections.literature import LITERATURE_NETWORKS
 
     jobs = resolve("literature", valid_scenarios=list(LIT.scenarios))
     noisy = [j for j in jobs if j.profile != "mid"]
