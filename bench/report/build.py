@@ -482,8 +482,19 @@ class _Writer:
     def claims(self) -> None:
         res = self.res
         claim_file, cl = self.claims_file, self.claim_list
+        run = set(res.scenario_names)
+
+        def holds(name: str) -> bool:
+            return name in run and res.is_shipped(name)
+
+        verdicts, absent = claims_mod.split_by_run(self.verdicts, holds)
+        foreign = [n for n in claims_mod.claim_scenarios(cl) if n in run and not holds(n)]
+        self.add(Heading(2, "The paper's claims"))
+        if not verdicts:
+            # no claim's scenario in the run: one line, not a table of n/a
+            self.add(Para(claims_mod.none_held_text(cl, foreign)))
+            return
         self.add(
-            Heading(2, "The paper's claims"),
             Para(
                 "Each sentence of the paper's reported behaviour (section 4, Figs 4-7) as a "
                 "check on the "
@@ -493,7 +504,6 @@ class _Writer:
                 "paper."
             ),
         )
-        verdicts = self.verdicts
         rows = [
             [v.claim.id, v.claim.scenario, v.claim.text, v.measured, v.match_text] for v in verdicts
         ]
@@ -509,13 +519,16 @@ class _Writer:
                 anchor=ANCHORS["claims"],
             )
         )
+        if absent:
+            self.add(Para(claims_mod.not_in_run_text(absent, foreign)))
+        mine = [v.claim for v in verdicts]
         # the same claims on every solver's own closed loop
         cl_jobs = res.jobs[(res.jobs["mode"] == "closed_loop")][
             ["solver", "profile"]
         ].drop_duplicates()
         rows = []
         for solver, profile in sorted(cl_jobs.itertuples(index=False)):
-            vs = self.judge(cl, lambda s: res.trajectory(s, solver, profile, "closed_loop"))
+            vs = self.judge(mine, lambda s: res.trajectory(s, solver, profile, "closed_loop"))
             ok = [v.claim.id for v in vs if v.match is True]
             bad = [v.claim.id for v in vs if v.match is False]
             na = [v.claim.id for v in vs if v.match is None]

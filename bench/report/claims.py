@@ -12,7 +12,7 @@ import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import pandas as pd
@@ -359,3 +359,63 @@ def evaluate_all(
     return [
         evaluate(c, trajectory(c.scenario), trajectory(c.scenario + free_suffix)) for c in claims
     ]
+
+
+# ------------------------------------------------------------------ which claims a run holds
+
+#: the suite that runs every scenario the claims are about (bench/suites.toml)
+PAPER_SUITE = "paper"
+
+
+def claim_scenarios(claims: list[Claim], free_suffix: str = "_free") -> list[str]:
+    """The scenarios ``claims`` are about, in file order: each claim's own and, for a claim
+    compared with the obstacle-free motion (``velocity_change``), its free twin."""
+    out: list[str] = []
+    for c in claims:
+        twin = [c.scenario + free_suffix] if c.kind == "velocity_change" else []
+        for name in [c.scenario, *twin]:
+            if name not in out:
+                out.append(name)
+    return out
+
+
+def split_by_run(
+    verdicts: list[Verdict], held: Callable[[str], bool]
+) -> tuple[list[Verdict], list[Verdict]]:
+    """(the verdicts whose claim's scenario the run holds, the others); ``held(name)``:
+    whether the run holds the shipped scenario ``name``."""
+    mine = [v for v in verdicts if held(v.claim.scenario)]
+    return mine, [v for v in verdicts if not held(v.claim.scenario)]
+
+
+def _names(names: list[str]) -> str:
+    return ", ".join(f"`{n}`" for n in names)
+
+
+def none_held_text(claims: list[Claim], foreign: Sequence[str] = ()) -> str:
+    """One line for a run that holds none of the claims' scenarios: which would, and the
+    command that runs them; ``foreign``: the run's scenarios of those names that are not
+    the shipped files."""
+    text = (
+        "This run holds none of the scenarios the paper's claims are about "
+        f"({_names(claim_scenarios(claims))}): `python -m bench run --suite {PAPER_SUITE}` "
+        "runs them."
+    )
+    return text + _foreign_text(foreign)
+
+
+def not_in_run_text(absent: list[Verdict], foreign: Sequence[str] = ()) -> str:
+    """One line naming the claims whose scenario the run does not hold, by scenario;
+    ``foreign`` as for ``none_held_text``."""
+    by: dict[str, list[str]] = {}
+    for v in absent:
+        by.setdefault(v.claim.scenario, []).append(v.claim.id)
+    parts = "; ".join(f"{', '.join(ids)} (`{s}`)" for s, ids in by.items())
+    text = f"Not in this run: {parts}; `python -m bench run --suite {PAPER_SUITE}` runs them."
+    return text + _foreign_text(foreign)
+
+
+def _foreign_text(foreign: Sequence[str]) -> str:
+    if not foreign:
+        return ""
+    return f" This run's {_names(list(foreign))} differ from the shipped files of those names."

@@ -21,6 +21,7 @@ import pandas as pd
 
 from .. import metrics
 from ..results import Results, pooled
+from . import claims as claims_mod
 from . import motion
 from . import safety as safety_mod
 from .formats import us
@@ -380,8 +381,9 @@ def claims_held(verdicts: list[Any], anchor: str) -> Finding:
     if not held and not failed:
         return Finding(
             "claims",
-            "The paper's claims were not judged: their scenarios are not in this run (or are "
-            "not the shipped ones).",
+            "The paper's claims were not judged: this run holds none of their scenarios as "
+            f"shipped ({', '.join(claims_mod.claim_scenarios([v.claim for v in verdicts]))}; "
+            f"`python -m bench run --suite {claims_mod.PAPER_SUITE}` runs them).",
             {"held": [], "not_held": []},
             anchor,
         )

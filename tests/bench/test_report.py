@@ -183,15 +183,15 @@ def test_tables_hold_no_timestamps(built):
                 assert not re.search(r"\d{4}-\d{2}-\d{2}T\d{2}:", cell), (title, cell)
 
 
-def test_claims_table_lists_every_claim_once(built):
+def test_claims_table_lists_every_claim_of_the_runs_scenarios_once(built):
     _, md = built
     rows = table_starting(md_tables(md), "Reported behaviour vs simulation")
     ids = [r["id"] for r in rows]
-    assert ids == [c.id for c in claims.load_claims()]
+    # the run holds case_i and its twin: case_ii's claims are named below, not as rows
+    assert ids == [c.id for c in claims.load_claims() if c.scenario in ("case_i", "case_i_free")]
     for r in rows:
         assert r["match?"] in ("yes", "no", "n/a")
-        if r["scenario"].startswith("case_ii"):
-            assert r["match?"] == "n/a"  # not in this run
+    assert "Not in this run: " in md
     # tracking holds for the exact solver's run (its path error is far below 1 mm)
     t2 = next(r for r in rows if r["id"] == "t.2")
     assert t2["match?"] == "yes"
