@@ -191,3 +191,26 @@ def test_the_safety_suite_is_data():
     assert [f.family for f in s.families] == ["random", "scale", "panda", "pa10"]
     assert s.modes == ("closed_loop",) and s.repeats == 1 and "reference" in s.solvers
     assert "fuzzy_weighting" in s.formulations  # the paper's, beside the others
+
+
+def test_every_shipped_urdf_arm_is_in_the_arms_suite():
+    """The UR5, Kinova and iiwa files were shipped in no suite: the arms suite runs every
+    shipped URDF scenario (spatial, robot.kind urdf) but the Panda's twins and variants,
+    with the Panda's panda_line beside them, both modes, every available solver."""
+    import tomllib
+    from pathlib import Path
+
+    import scenarios
+
+    data = Path(scenarios.__file__).with_name("data")
+
+    def kind(name: str) -> str:
+        return tomllib.loads((data / f"{name}.toml").read_text()).get("robot", {}).get("kind", "")
+
+    urdf = {n for n in scenarios.spatial_names() if kind(n) == "urdf"}
+    arms = set(suites.SUITES["arms"].scenarios)
+    assert {n for n in urdf if not n.startswith("panda_")} | {"panda_line"} == arms
+    jobs = resolve("arms", valid_scenarios=scenarios.names())
+    assert {j.scenario for j in jobs} == arms
+    assert {j.mode for j in jobs} == {"replay", "closed_loop"}
+    assert {j.solver for j in jobs} == set(solvers.available())
