@@ -489,7 +489,7 @@ class _Writer:
 
         verdicts, absent = claims_mod.split_by_run(self.verdicts, holds)
         foreign = [n for n in claims_mod.claim_scenarios(cl) if n in run and not holds(n)]
-        self.add(Heading(2, "The paper's claims"))
+        self.add(Heading(2, claims_mod.SECTION))
         if not verdicts:
             # no claim's scenario in the run: one line, not a table of n/a
             self.add(Para(claims_mod.none_held_text(cl, foreign)))

@@ -365,6 +365,8 @@ def evaluate_all(
 
 #: the suite that runs every scenario the claims are about (bench/suites.toml)
 PAPER_SUITE = "paper"
+#: the report section's heading (its anchor is where a finding of no claim judged links)
+SECTION = "The paper's claims"
 
 
 def claim_scenarios(claims: list[Claim], free_suffix: str = "_free") -> list[str]:

@@ -24,6 +24,7 @@ from ..results import Results, pooled
 from . import claims as claims_mod
 from . import motion
 from . import safety as safety_mod
+from .document import Heading
 from .formats import us
 from .groups import EXACT, NETWORK, SolverGroups
 
@@ -385,7 +386,7 @@ def claims_held(verdicts: list[Any], anchor: str) -> Finding:
             f"shipped ({', '.join(claims_mod.claim_scenarios([v.claim for v in verdicts]))}; "
             f"`python -m bench run --suite {claims_mod.PAPER_SUITE}` runs them).",
             {"held": [], "not_held": []},
-            anchor,
+            Heading(2, claims_mod.SECTION).anchor,  # no table then: the section's one line
         )
     return Finding(
         "claims",

@@ -67,6 +67,8 @@ def test_the_finding_names_the_suite_that_holds_the_claims(own_run, tmp_path):
     f = findings.claims_held(verdicts, "claims-table")
     assert f.text.startswith("The paper's claims were not judged")
     assert "case_ii_free" in f.text and "--suite paper" in f.text
+    # no claims table in such a report: the finding links to the section's one line
+    assert f.link == build.Heading(2, claims.SECTION).anchor
 
 
 def test_a_run_holding_some_claims_judges_those_and_names_the_rest(tmp_path):
