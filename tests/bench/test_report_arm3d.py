@@ -326,3 +326,23 @@ def test_interactive_view_script_draws_given_capsules_and_names_them(tmp_path):
     assert out["last"].endswith("links in danger (red): link3_0")
     # per draw: each capsule stroked twice (outline, fill) -> 28 strokes, plus grid lines
     assert out["calls"]["stroke"] >= 4 * 28
+
+
+def test_the_3d_views_tick_labels_do_not_crowd_a_short_axis():
+    """A box much shorter along y than along x and z (the UR5's) got matplotlib's default
+    ticks on each axis alone: 50 mm steps along y drawn as close as overlapping labels.
+    Each axis's tick step is at least 1/12 of the box's longest side."""
+    a = helix()
+    flat = np.array([3.0, 0.4, 1.0])
+    links, spheres, path = a["links"] * flat, a["spheres"].copy(), a["path"] * flat
+    spheres[:, :3] *= flat
+    fig = arm3d.snapshots_figure(links, a["radii"], spheres, path, "p", every=4)
+    ax3 = fig.axes[0]
+    lims = [ax3.get_xlim(), ax3.get_ylim(), ax3.get_zlim()]
+    longest = max(hi - lo for lo, hi in lims)
+    for name, (lo, hi), ticks in zip(
+        "xyz", lims, (ax3.get_xticks(), ax3.get_yticks(), ax3.get_zticks())
+    ):
+        shown = np.sort([v for v in ticks if lo <= v <= hi])
+        assert len(shown) >= 2, (name, ticks)
+        assert np.diff(shown).min() >= longest / 12, (name, shown, longest)

@@ -44,6 +44,7 @@ from matplotlib.figure import Figure
 from matplotlib.layout_engine import ConstrainedLayoutEngine
 from matplotlib.patches import Circle as CirclePatch
 from matplotlib.patches import Polygon
+from matplotlib.ticker import MaxNLocator
 
 from ...errors import ReportError
 from .arm import MM, danger_intervals
@@ -394,6 +395,11 @@ def snapshots_figure(
     _draw_3d(ax3, g.links * MM, g.spheres, g.path, idx, tc)
     ax3.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(lo[2], hi[2]))
     ax3.set_box_aspect(tuple(hi - lo))
+    # ticks in proportion to each side of the box: on its own, matplotlib ticks a short
+    # side (the UR5's y) as finely as a long one and its labels run into each other
+    span = hi - lo
+    for axis, side in zip((ax3.xaxis, ax3.yaxis, ax3.zaxis), span):
+        axis.set_major_locator(MaxNLocator(nbins=max(1, int(6 * side / span.max()))))
     ax3.view_init(elev=VIEWS[0][1], azim=VIEWS[0][2])
     ax3.set_xlabel("x (mm)")
     ax3.set_ylabel("y (mm)")
