@@ -3,6 +3,7 @@ reference-driven run and on each solver's own closed loop."""
 
 from __future__ import annotations
 
+from .. import claims as claims_mod
 from ..document import Heading, Para, Table
 from ..writer import Writer, display_path
 
@@ -11,8 +12,19 @@ def section(w: Writer) -> None:
     """The claims table and the same claims on every solver's closed loop."""
     res = w.res
     claim_file, cl = w.claims_file, w.claim_list
+    run = set(res.scenario_names)
+
+    def holds(name: str) -> bool:
+        return name in run and res.is_shipped(name)
+
+    verdicts, absent = claims_mod.split_by_run(w.verdicts, holds)
+    foreign = [n for n in claims_mod.claim_scenarios(cl) if n in run and not holds(n)]
+    w.add(Heading(2, claims_mod.SECTION))
+    if not verdicts:
+        # no claim's scenario in the run: one line, not a table of n/a
+        w.add(Para(claims_mod.none_held_text(cl, foreign)))
+        return
     w.add(
-        Heading(2, "The paper's claims"),
         Para(
             "Each sentence of the paper's reported behaviour (section 4, Figs 4-7) as a "
             "check on the "
@@ -22,7 +34,6 @@ def section(w: Writer) -> None:
             "paper."
         ),
     )
-    verdicts = w.verdicts
     rows = [
         [v.claim.id, v.claim.scenario, v.claim.text, v.measured, v.match_text] for v in verdicts
     ]
@@ -38,11 +49,14 @@ def section(w: Writer) -> None:
             anchor=w.anchors["claims"],
         )
     )
+    if absent:
+        w.add(Para(claims_mod.not_in_run_text(absent, foreign)))
+    mine = [v.claim for v in verdicts]
     # the same claims on every solver's own closed loop
     cl_jobs = res.closed_loop(table="jobs")[["solver", "profile"]].drop_duplicates()
     rows = []
     for solver, profile in sorted(cl_jobs.itertuples(index=False)):
-        vs = w.judge(cl, lambda s: res.trajectory(s, solver, profile, "closed_loop"))
+        vs = w.judge(mine, lambda s: res.trajectory(s, solver, profile, "closed_loop"))
         ok = [v.claim.id for v in vs if v.match is True]
         bad = [v.claim.id for v in vs if v.match is False]
         na = [v.claim.id for v in vs if v.match is None]
