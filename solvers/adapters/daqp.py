@@ -18,7 +18,14 @@ succeed the next update passes the initial ``sense`` (equalities only), a cold s
 Duals: DAQP's ``lam`` (one per entry of ``[I; A; C]``) satisfies ``H u + f + [I; A; C]^T
 lam = 0`` with ``lam`` > 0 where an upper side is active, < 0 at a lower side: the
 convention of ``solvers.solution`` already, so ``lam[:n]`` is the combined box multiplier,
-``eq = lam[n:n+m]``, ``rows = lam[n+m:]``.
+``eq = lam[n:n+m]``, ``rows = lam[n+m:]``. They are converted into ``Duals`` when first
+read (``deferred_duals``): the call holds DAQP's ``lam`` and checks it finite, and a caller
+that never reads the multipliers does not pay for the conversion (as the networks'
+``Solution`` does).
+
+Per step the adapter refills one set of arrays per (n, m, p) (``_Buffers``) and builds
+``H`` only when G changed; DAQP copies what it is handed, so the answers are those of
+fresh arrays.
 
 Times: DAQP's own ``info["solve_time"]`` (seconds) is kept in
 ``info["backend_reported_solve_time"]``. A time limit: DAQP's ``time_limit`` (seconds,
@@ -36,6 +43,7 @@ every Solution says so: ``info["batch"]["compiled"]`` False and ``["reason"]``.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import partial
 from typing import Any
 
 import daqp
@@ -46,7 +54,7 @@ from ..batch import CODE, BatchSolutions, decide, has_solution, settle
 from ..errors import UnknownSettingError
 from ..problem import StepQP
 from ..registry import register
-from ..solution import Duals, Solution, Status, box_duals
+from ..solution import Duals, Solution, Status, box_duals, deferred_duals
 from . import daqp_compiled as C
 from .base import BareLoop, LibrarySolver
 
@@ -90,7 +98,7 @@ def _sense(n: int, m: int, p: int) -> np.ndarray:
 
 
 def _data(qp: StepQP) -> dict[str, np.ndarray]:
-    """DAQP's arrays for ``qp`` (module docstring)."""
+    """DAQP's arrays for ``qp`` (module docstring), freshly built (the bare loop's)."""
     rows = qp.A if qp.C is None else np.vstack([qp.A, qp.C])
     lower = np.concatenate([qp.lb, qp.b, np.full(qp.p, -np.inf)])
     upper = np.concatenate([qp.ub, qp.b] + ([] if qp.d is None else [qp.d]))
@@ -101,6 +109,57 @@ def _data(qp: StepQP) -> dict[str, np.ndarray]:
         bupper=upper,
         blower=lower,
     )
+
+
+def _finite(a: np.ndarray) -> bool:
+    """True when every entry of ``a`` is finite: a finite float sum proves it (0.3 us on a
+    few entries, against 2 us for ``np.isfinite(a).all()``); only a non-finite or
+    overflowing sum takes the exact test."""
+    total = sum(a.tolist())
+    return total - total == 0.0 or bool(np.isfinite(a).all())
+
+
+class _Buffers:
+    """The arrays handed to DAQP for one (n, m, p), allocated once and refilled per step.
+
+    DAQP copies what ``setup`` / ``update`` are given into its own workspace (refilling a
+    buffer changes nothing until the next ``update``), so one set per shape serves every
+    step; the lower sides of the rows (``-inf``) never change and are written once. The
+    data are those of ``_data`` (module docstring), entry for entry.
+    """
+
+    __slots__ = ("n", "m", "p", "f", "A", "upper", "lower", "G")
+
+    def __init__(self, n: int, m: int, p: int) -> None:
+        self.n, self.m, self.p = n, m, p
+        self.f = np.empty(n)
+        self.A = np.empty((m + p, n))
+        self.upper = np.empty(n + m + p)
+        self.lower = np.full(n + m + p, -np.inf)
+        #: G (as a list) of the last H handed over (None: none yet)
+        self.G: list[float] | None = None
+
+    def fill(self, qp: StepQP) -> None:
+        """Write ``qp``'s f, [A; C] and both sides of [I; A; C] into the buffers."""
+        n, m = self.n, self.m
+        np.multiply(qp.G, qp.uhat, out=self.f)
+        self.f *= -2.0
+        self.A[:m] = qp.A
+        # ub and b lie side by side in qp.packed (PACKED_ORDER): one copy for both
+        self.upper[: n + m] = qp.packed[3 * n : 4 * n + m]
+        self.lower[:n] = qp.lb
+        self.lower[n : n + m] = qp.b
+        if self.p:
+            self.A[m:] = qp.C
+            self.upper[n + m :] = qp.d
+
+    def hessian(self, qp: StepQP) -> np.ndarray | None:
+        """``H = 2 diag(G)`` when G differs from the last one handed over, else None."""
+        G = qp.G.tolist()
+        if G == self.G:
+            return None
+        self.G = G
+        return np.diag(2.0 * qp.G)
 
 
 class BareDAQP(BareLoop):
@@ -148,57 +207,57 @@ class DAQPSolver(LibrarySolver):
 
     def _reset(self) -> None:
         self._model: Any = None
-        self._shape: tuple[int, int, int] | None = None
-        self._G: np.ndarray | None = None
+        self._buf: _Buffers | None = None
         self._cold = True
         # solve_batch's slots: ((K, n, m), C.Slots, warm flags)
         self._slots: tuple[tuple[int, int, int], C.Slots, np.ndarray] | None = None
 
     def _solve(self, qp: StepQP) -> Solution:
-        shape = (qp.n, qp.m, qp.p)
-        d = _data(qp)
+        n, m, p = qp.n, qp.m, qp.p
+        buf = self._buf
         setup_time = 0.0
-        if shape != self._shape:
+        if buf is None or buf.n != n or buf.m != m or buf.p != p:
+            buf = _Buffers(n, m, p)
+            buf.fill(qp)
+            H = buf.hessian(qp)
             t0 = clock()
             model = daqp.Model()
             model.settings = dict(self.settings)
-            flag, _ = model.setup(d["H"], d["f"], d["A"], d["bupper"], d["blower"], _sense(*shape))
+            flag, _ = model.setup(H, buf.f, buf.A, buf.upper, buf.lower, _sense(n, m, p))
             setup_time = clock() - t0
             if flag < 0:  # e.g. -6: dependent equality rows, refused at set-up
                 self._reset()
                 return Solution(
                     daqp_status(flag), setup_time=setup_time, info={"raw_status": int(flag)}
                 )
-            self._model, self._shape, self._G = model, shape, qp.G
+            self._model, self._buf = model, buf
             t0 = clock()
             x, _, flag, info = model.solve()
             solve_time = clock() - t0
         else:
             model = self._model
-            kw: dict[str, Any] = dict(f=d["f"], A=d["A"], bupper=d["bupper"], blower=d["blower"])
-            if self._G is None or not np.array_equal(qp.G, self._G):
-                kw["H"] = d["H"]
-                self._G = qp.G
-            if self._cold:
-                kw["sense"] = _sense(*shape)
+            buf.fill(qp)
+            H = buf.hessian(qp)  # None: G unchanged, DAQP keeps its H
+            sense = _sense(n, m, p) if self._cold else None
             t0 = clock()
-            model.update(**kw)
+            model.update(H, buf.f, buf.A, buf.upper, buf.lower, sense)
             x, _, flag, info = model.solve()
             solve_time = clock() - t0
-        status = daqp_status(flag)
-        self._cold = not status.has_solution
-        ok = status.has_solution
+        status = STATUS.get(flag, Status.ERROR)
+        ok = status is Status.OPTIMAL or status is Status.INACCURATE
+        self._cold = not ok
+        lam = info["lam"]
         return Solution(
             status,
-            u=np.asarray(x) if ok else None,
-            iterations=int(info["iterations"]),
+            u=x if ok else None,
+            iterations=info["iterations"],
             setup_time=setup_time,
             solve_time=solve_time,
-            info={
-                "raw_status": int(flag),
-                "backend_reported_solve_time": float(info["solve_time"]),
-            },
-            duals=daqp_duals(info["lam"], qp.n, qp.m) if ok else None,
+            info={"raw_status": flag, "backend_reported_solve_time": info["solve_time"]},
+            # converted when read (the claim check, a caller); DAQP's lam is already held
+            duals=deferred_duals(partial(daqp_duals, lam, n, m), n, m, p)
+            if ok and _finite(lam)
+            else None,
         )
 
     def solve_batch(self, qps: Sequence[StepQP]) -> BatchSolutions:
