@@ -19,6 +19,15 @@ from ..errors import UnknownSettingError
 from ..problem import StepQP
 
 
+def finite(a: np.ndarray) -> bool:
+    """True when every entry of the float array ``a`` is finite: a finite float sum proves
+    it (0.3 us on a few entries, against 2 us for ``np.isfinite(a).all()``); only a
+    non-finite or overflowing sum takes the exact test. For an adapter's check of a
+    library's multipliers inside the timed call."""
+    total = sum(a.tolist())
+    return total - total == 0.0 or bool(np.isfinite(a).all())
+
+
 class BareLoop:
     """The library calls an adapter makes, on pre-converted inputs.
 

@@ -56,7 +56,7 @@ from ..problem import StepQP
 from ..registry import register
 from ..solution import Duals, Solution, Status, box_duals, deferred_duals
 from . import daqp_compiled as C
-from .base import BareLoop, LibrarySolver
+from .base import BareLoop, LibrarySolver, finite
 
 #: DAQP exit flag -> the status vocabulary (DAQP's include/constants.h); anything else
 #: (-2 cycling, -5 non-convex, -6 overdetermined initial active set, -8 unsupported) is an
@@ -109,14 +109,6 @@ def _data(qp: StepQP) -> dict[str, np.ndarray]:
         bupper=upper,
         blower=lower,
     )
-
-
-def _finite(a: np.ndarray) -> bool:
-    """True when every entry of ``a`` is finite: a finite float sum proves it (0.3 us on a
-    few entries, against 2 us for ``np.isfinite(a).all()``); only a non-finite or
-    overflowing sum takes the exact test."""
-    total = sum(a.tolist())
-    return total - total == 0.0 or bool(np.isfinite(a).all())
 
 
 class _Buffers:
@@ -256,7 +248,7 @@ class DAQPSolver(LibrarySolver):
             info={"raw_status": flag, "backend_reported_solve_time": info["solve_time"]},
             # converted when read (the claim check, a caller); DAQP's lam is already held
             duals=deferred_duals(partial(daqp_duals, lam, n, m), n, m, p)
-            if ok and _finite(lam)
+            if ok and finite(lam)
             else None,
         )
 

@@ -21,6 +21,8 @@ iterations where the cold start takes 2-12, and its API takes no box multipliers
 Duals: ProxQP's ``y`` (equalities) and ``z`` (the p rows, then the n box constraints)
 satisfy ``H u + g + A^T y + C^T z[:p] + z[p:] = 0``, > 0 where an upper side is active:
 ``solvers.solution``'s convention, with ``z[p:]`` the combined box multiplier.
+They are copied out of ProxQP's results (which the next solve overwrites) in the call
+and converted into ``Duals`` when first read (``deferred_duals``).
 
 Times: ``compute_timings`` is on, and ProxQP's own ``results.info.solve_time``
 (microseconds) is kept in seconds in ``info["backend_reported_solve_time"]``. ProxQP has
@@ -30,6 +32,7 @@ no time limit option: ``max_iter`` bounds it.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -38,8 +41,8 @@ from proxsuite import proxqp
 from ..base import Solver, clock
 from ..problem import StepQP
 from ..registry import register
-from ..solution import Duals, Solution, Status, box_duals
-from .base import BareLoop, LibrarySolver
+from ..solution import Duals, Solution, Status, box_duals, deferred_duals
+from .base import BareLoop, LibrarySolver, finite
 
 _OUT = proxqp.QPSolverOutput
 #: ProxQP's status -> the status vocabulary; anything else (PROXQP_NOT_RUN) is an error
@@ -130,12 +133,32 @@ class ProxQPSolver(LibrarySolver):
     def _reset(self) -> None:
         self._qp: Any = None
         self._shape: tuple[int, int, int] | None = None
+        self._l: np.ndarray | None = None  # the rows' lower sides, -inf (p,)
+
+    def _step_data(self, qp: StepQP) -> dict[str, Any]:
+        """``_data(qp)`` as handed over per step: the StepQP's own (read-only) arrays,
+        which ProxQP copies, with no conversions. ``H`` goes every step: ProxQP's update
+        without it is not the same computation (answers moved at the 1e-15 level)."""
+        d: dict[str, Any] = dict(
+            H=np.diag(2.0 * qp.G),
+            g=-2.0 * qp.G * qp.uhat,
+            A=qp.A,
+            b=qp.b,
+            l_box=qp.lb,
+            u_box=qp.ub,
+        )
+        if qp.p:
+            if self._l is None:
+                self._l = np.full(qp.p, -np.inf)
+            d.update(C=qp.C, l=self._l, u=qp.d)
+        return d
 
     def _solve(self, qp: StepQP) -> Solution:
         shape = (qp.n, qp.m, qp.p)
-        d = _data(qp)
         setup_time = 0.0
         if shape != self._shape:
+            self._reset()
+            d = _data(qp)
             t0 = clock()
             prob = _configured(*shape, self.settings)
             prob.init(**d)
@@ -146,27 +169,36 @@ class ProxQPSolver(LibrarySolver):
             solve_time = clock() - t0
         else:
             prob = self._qp
+            d = self._step_data(qp)
             t0 = clock()
             prob.update(**d)
             prob.solve()
             solve_time = clock() - t0
         res = prob.results
         info = res.info
-        status = proxqp_status(info.status)
+        status = STATUS.get(info.status, Status.ERROR)
         ok = status.has_solution
+        duals = None
+        if ok:
+            # y and z are views of ProxQP's results, overwritten by the next solve: one
+            # copy now, converted into Duals when first read
+            raw = np.concatenate((res.y, res.z))
+            if finite(raw):
+                m, p = qp.m, qp.p
+                duals = deferred_duals(partial(proxqp_duals, raw[:m], raw[m:], m, p), *shape)
         return Solution(
             status,
             u=res.x if ok else None,
-            iterations=int(info.iter),
+            iterations=info.iter,
             setup_time=setup_time,
             solve_time=solve_time,
             info={
                 "raw_status": str(info.status),
-                "backend_reported_solve_time": float(info.solve_time) * 1e-6,
-                "pri_res": float(info.pri_res),
-                "dua_res": float(info.dua_res),
+                "backend_reported_solve_time": info.solve_time * 1e-6,
+                "pri_res": info.pri_res,
+                "dua_res": info.dua_res,
             },
-            duals=proxqp_duals(res.y, res.z, qp.m, qp.p) if ok else None,
+            duals=duals,
         )
 
 
