@@ -25,6 +25,7 @@ kept in ``info["backend_reported_solve_time"]``. PIQP has no time limit option:
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -33,8 +34,8 @@ import piqp
 from ..base import Solver, clock
 from ..problem import StepQP
 from ..registry import register
-from ..solution import Duals, Solution, Status, box_duals
-from .base import BareLoop, LibrarySolver
+from ..solution import Duals, Solution, Status, box_duals, deferred_duals
+from .base import BareLoop, LibrarySolver, finite
 
 #: PIQP's status -> the status vocabulary; anything else (numerics, unsolved, invalid
 #: settings) is an error
@@ -75,6 +76,18 @@ def _data(qp: StepQP) -> dict[str, Any]:
         x_l=np.asarray(qp.lb, dtype=float),
         x_u=np.asarray(qp.ub, dtype=float),
     )
+
+
+def _deferred_duals(res: Any, qp: StepQP) -> Duals | None:
+    """``piqp_duals(res, m, p)``, its arrays taken out of PIQP's result now (the next
+    solve overwrites it) and checked finite, converted into ``Duals`` when first read."""
+    m, p = qp.m, qp.p
+    y = np.array(res.y, dtype=float) if m else None
+    box = np.asarray(res.z_bu, dtype=float) - np.asarray(res.z_bl, dtype=float)
+    rows = np.asarray(res.z_u, dtype=float) - np.asarray(res.z_l, dtype=float) if p else None
+    if not all(a is None or finite(a) for a in (y, box, rows)):
+        return None
+    return deferred_duals(partial(box_duals, y, box, rows), qp.n, m, p)
 
 
 def _configured(settings: dict[str, Any]) -> Any:
@@ -154,7 +167,7 @@ class PIQPSolver(LibrarySolver):
                 "primal_res": float(res.info.primal_res),
                 "dual_res": float(res.info.dual_res),
             },
-            duals=piqp_duals(res, qp.m, qp.p) if ok else None,
+            duals=_deferred_duals(res, qp) if ok else None,
         )
 
 

@@ -29,6 +29,7 @@ constraint added per iteration).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -37,8 +38,8 @@ import quadprog
 from ..base import Solver, clock
 from ..problem import StepQP
 from ..registry import register
-from ..solution import Duals, Solution, Status, make_duals
-from .base import BareLoop, LibrarySolver
+from ..solution import Duals, Solution, Status, deferred_duals, make_duals
+from .base import BareLoop, LibrarySolver, finite
 
 #: the text of quadprog's ValueError -> the status vocabulary (quadprog/quadprog.pyx); any
 #: other message is an error
@@ -123,7 +124,10 @@ class QuadprogSolver(LibrarySolver):
             iterations=int(iters[0]),
             solve_time=solve_time,
             info={"raw_status": "solved"},
-            duals=quadprog_duals(lam, qp, fin_lb, fin_ub),
+            # lam is solve_qp's own new array: checked finite now, converted when read
+            duals=deferred_duals(partial(quadprog_duals, lam, qp, fin_lb, fin_ub), qp.n, qp.m, qp.p)
+            if finite(lam)
+            else None,
         )
 
 

@@ -20,7 +20,7 @@ def test_finite_tells_finite_from_nan_inf_and_an_overflowing_sum() -> None:
     assert not finite(np.array([np.inf, -np.inf]))
 
 
-@pytest.mark.parametrize("name", ["daqp", "proxqp"])
+@pytest.mark.parametrize("name", ["daqp", "proxqp", "piqp", "quadprog"])
 @pytest.mark.parametrize("seq", ["paper", "rows"])
 def test_duals_read_after_later_steps_are_those_of_their_own_step(name: str, seq: str) -> None:
     qps = paper_sequence(7, 12, 0) if seq == "paper" else inequality_sequence(0, steps=12)
