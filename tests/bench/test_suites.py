@@ -196,29 +196,15 @@ def test_the_safety_suite_is_data():
 
 # ------------------------------------------------------------------ the literature suite
 
-# the qpsolvers front end's duplicates of the direct adapters, cut from the literature
-# suite to bound its time (bench/suites.toml says why)
-QPSOLVERS_DUPLICATES = {
-    "qpsolvers-clarabel",
-    "qpsolvers-daqp",
-    "qpsolvers-highs",
-    "qpsolvers-osqp",
-    "qpsolvers-piqp",
-    "qpsolvers-proxqp",
-    "qpsolvers-quadprog",
-}
 LIT = suites.SUITES["literature"]
 
 
-def test_the_literature_suite_runs_every_registered_solver_but_the_qpsolvers_duplicates():
-    registered = set(solvers.available()) | set(solvers.unavailable())
-    assert QPSOLVERS_DUPLICATES <= registered  # each cut one is a real duplicate name
-    assert {d.removeprefix("qpsolvers-") for d in QPSOLVERS_DUPLICATES} <= registered
-    assert set(LIT.solvers) == registered - QPSOLVERS_DUPLICATES
-    assert LIT.timeout is not None and LIT.timeout > 0
+def test_the_literature_suite_runs_every_registered_solver():
     jobs = resolve("literature", valid_scenarios=list(LIT.scenarios))
+    assert {j.solver for j in jobs} == set(solvers.available())
+    assert LIT.timeout is not None and LIT.timeout > 0
     mid = [j for j in jobs if j.profile == "mid"]
-    avail = set(LIT.solvers) & set(solvers.available())
+    avail = set(solvers.available())
     assert {(j.scenario, j.solver, j.mode) for j in mid} == {
         (sc, so, md) for sc in LIT.scenarios for so in avail for md in ("replay", "closed_loop")
     }
