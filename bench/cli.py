@@ -564,6 +564,7 @@ def _given_selection(args: argparse.Namespace, api: ScenarioAPI) -> Selection:
     except SelectionError as exc:
         raise UsageError(str(exc)) from None
     family = args.family or (None if args.scenario else s.family)
+    also_keys: list[str] = []  # scenarios only the suite's [[also]] job sets run
     if family is not None:
         keys, loaded = _generate_scenarios(api, family, s, args.seeds, args.n)
         given = list(keys)
@@ -577,6 +578,11 @@ def _given_selection(args: argparse.Namespace, api: ScenarioAPI) -> Selection:
     else:
         given = split_values(args.scenario) or list(s.scenarios)
         keys, loaded = _load_scenarios(given, api, args.out if args.resume else None)
+        if not args.scenario and s.also_scenarios():
+            also_keys, more = _load_scenarios(
+                s.also_scenarios(), api, args.out if args.resume else None
+            )
+            loaded.update(more)
     kinds = split_values(args.formulation) or list(s.formulations)
     if kinds:  # the formulation axis: every scenario under every kind
         try:
@@ -584,7 +590,9 @@ def _given_selection(args: argparse.Namespace, api: ScenarioAPI) -> Selection:
         except (SelectionError, ValueError) as exc:
             raise UsageError(str(exc)) from None
     try:
-        jobs = resolve(suite, keys, args.solver, args.profile, args.mode, valid_scenarios=keys)
+        jobs = resolve(
+            suite, keys, args.solver, args.profile, args.mode, valid_scenarios=keys + also_keys
+        )
     except SelectionError as exc:
         raise UsageError(str(exc)) from None
     return suite, jobs, loaded, variants

@@ -57,8 +57,9 @@ class FamilySeeds:
 @dataclass(frozen=True)
 class JobSet:
     """Jobs a suite runs beside its own lists (``[[suites.NAME.also]]``): these solvers,
-    profiles and modes on ``scenarios`` (empty: the suite's), e.g. a setting that only
-    some solvers take, as a profile, for those solvers alone."""
+    profiles and modes on ``scenarios`` (empty: the suite's; names outside the suite are
+    loaded only when no ``--scenario`` is given), e.g. a setting that only some solvers
+    take, as a profile, for those solvers alone."""
 
     solvers: tuple[str, ...]
     profiles: tuple[str, ...]
@@ -90,13 +91,19 @@ class Suite:
     #: seconds per job before its worker is killed and the job recorded ``timed_out``
     #: (``bench run --timeout`` replaces it); None: the command line's default
     timeout: float | None = None
-    #: job sets beside the suite's own lists, on the same scenarios (``JobSet``); an
-    #: explicit --solver or --profile replaces them with the suite's lists
+    #: job sets beside the suite's own lists (``JobSet``); an explicit --solver or
+    #: --profile replaces them with the suite's lists
     also: tuple[JobSet, ...] = ()
 
     def __post_init__(self) -> None:
         if self.family is not None and not self.families:  # one family, as before
             object.__setattr__(self, "families", (FamilySeeds(self.family, self.seeds, self.n),))
+
+    def also_scenarios(self) -> list[str]:
+        """The scenarios only the ``also`` job sets name (loaded beside the suite's own
+        when no ``--scenario`` is given)."""
+        named = (n for extra in self.also for n in extra.scenarios)
+        return [n for n in dict.fromkeys(named) if n not in self.scenarios]
 
 
 def parse_ints(text: str, what: str = "--seeds", limit: int | None = None) -> tuple[int, ...]:
@@ -200,7 +207,7 @@ def load_suites(path: Path = SUITES_FILE) -> tuple[dict[str, Suite], float]:
             formulations=_kinds(path, name, t.get("formulations", [])),
             families=fams,
             timeout=None if timeout is None else float(timeout),
-            also=_also(path, name, t.get("also", []), tuple(t.get("scenarios", ()))),
+            also=_also(path, name, t.get("also", [])),
         )
     return out, float(threshold) * 1e-3
 
@@ -264,10 +271,11 @@ def _families(path: Path, suite: str, tables: list[Any]) -> tuple[FamilySeeds, .
     return tuple(out)
 
 
-def _also(path: Path, suite: str, tables: list[Any], own: tuple[str, ...]) -> tuple[JobSet, ...]:
+def _also(path: Path, suite: str, tables: list[Any]) -> tuple[JobSet, ...]:
     """A suite's ``[[also]]`` tables: each a non-empty list of solver names, of profile
-    names and of modes, and optionally of scenarios among the suite's (solver and profile
-    names are checked when the suite is resolved, as its own)."""
+    names and of modes, and optionally of scenarios: the suite's (narrowed by ``--scenario``
+    like its own) or others, which run only when no ``--scenario`` is given (every name is
+    checked when the suite is resolved, as its own)."""
     out = []
     for i, t in enumerate(tables):
         where = f"suites.{suite}.also[{i}]"
@@ -287,12 +295,6 @@ def _also(path: Path, suite: str, tables: list[Any], own: tuple[str, ...]) -> tu
         if bad_modes:
             raise SelectionError(
                 f"{path}: {where}.modes = {t['modes']!r}: expected modes in {list(MODES)}"
-            )
-        foreign = [n for n in t.get("scenarios", []) if n not in own]
-        if foreign:
-            raise SelectionError(
-                f"{path}: {where}.scenarios = {t['scenarios']!r}: expected names among the "
-                f"suite's scenarios {list(own)}"
             )
         out.append(
             JobSet(
@@ -426,7 +428,11 @@ def resolve(
         for extra in s.also:
             extra_names = resolve_solvers(extra.solvers, skip_unavailable=s.skip_unavailable)
             extra_profs = resolve_profiles(extra.profiles)
-            extra_scen = [n for n in scen if not extra.scenarios or n in extra.scenarios]
+            extra_scen = [
+                n
+                for n in (extra.scenarios or scen)
+                if n in scen or (n not in s.scenarios and n in valid_scenarios)
+            ]
             jobs |= {
                 Job(sc, md, pr, so)
                 for sc in dict.fromkeys(extra_scen)

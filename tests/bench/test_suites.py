@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 import solvers
 from bench import suites
-from bench.errors import SelectionError
+from bench.errors import SelectionError, UsageError
 from bench.suites import Job, resolve
 from solvers.profiles import settings_for
 
@@ -264,7 +266,7 @@ def test_a_suite_reads_its_timeout_and_job_sets(tmp_path):
     s = suites.load_suites(_suites_file(tmp_path, _ALSO))[0]["one"]
     assert s.timeout == 30.0
     assert s.also == (suites.JobSet(("reference",), ("high",), ("replay",), ("case_i",)),)
-    assert suites.SUITES["paper"].timeout is None and suites.SUITES["paper"].also == ()
+    assert suites.SUITES["quick"].timeout is None and suites.SUITES["quick"].also == ()
 
 
 @pytest.mark.parametrize(
@@ -274,7 +276,7 @@ def test_a_suite_reads_its_timeout_and_job_sets(tmp_path):
         ("timeout = 30", 'timeout = "long"', r"suites.one.timeout = 'long'"),
         ('profiles = ["high"]', "profiles = []", r"suites.one.also\[0\].profiles = \[\]"),
         ('modes = ["replay"]', 'modes = ["open"]', r"suites.one.also\[0\].modes = \['open'\]"),
-        ('scenarios = ["case_i"]\nsolvers', 'scenarios = ["x"]\nsolvers', r"also\[0\].scenarios"),
+        ('scenarios = ["case_i"]\nsolvers', "scenarios = []\nsolvers", r"also\[0\].scenarios"),
         ('modes = ["replay"]', 'modes = ["replay"]\nrepeats = 2', r"also\[0\].repeats = 2"),
     ],
 )
@@ -299,6 +301,33 @@ def test_the_cli_takes_the_suites_timeout_unless_given(tmp_path):
     argv = ["run", "--scenario", "case_i", "--solver", "reference", "--out", str(tmp_path / "p")]
     paper = cli.plan_from_args(cli.build_parser().parse_args(argv), scenarios)
     assert paper.opts.timeout == cli.DEFAULT_TIMEOUT
+
+
+def test_a_job_set_may_name_scenarios_beyond_the_suites_run_only_without_scenario(
+    tmp_path, monkeypatch
+):
+    """The paper suite's [[also]] runs the fitted cases with the reference alone (the fit
+    section's trajectories); a --scenario selection leaves them out."""
+    import scenarios
+    from bench import cli
+
+    def jobs(*more: str):
+        argv = ["run", "--suite", "paper", "--out", str(tmp_path / "o"), *more]
+        return cli.plan_from_args(cli.build_parser().parse_args(argv), scenarios).jobs
+
+    fitted = suites.SUITES["paper"].also_scenarios()
+    assert fitted and not set(fitted) & set(suites.SUITES["paper"].scenarios)
+    extra = {(j.scenario, j.solver, j.mode) for j in jobs() if j.scenario in fitted}
+    assert extra == {(n, "reference", "replay") for n in fitted}
+    assert not [j for j in jobs("--scenario", "case_i") if j.scenario in fitted]
+    # a name no scenario has in the suite's [[also]]: refused when the suite is planned
+    broken = dataclasses.replace(
+        suites.SUITES["paper"],
+        also=(suites.JobSet(("reference",), ("mid",), ("replay",), ("no_such_case",)),),
+    )
+    monkeypatch.setitem(suites.SUITES, "paper", broken)
+    with pytest.raises(UsageError, match="no_such_case"):
+        jobs()
 
 
 def test_every_shipped_urdf_arm_is_in_the_arms_suite():
