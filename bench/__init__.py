@@ -1,4 +1,4 @@
-"""The benchmark: ``python -m bench`` (see ``bench.cli``)."""
+"""The benchmark: ``python -m bench`` (see ``bench.cli.main``)."""
 
 from .errors import BenchError
 

@@ -2,7 +2,7 @@
 
 Every subcommand's parser (the CLI's own and each experiment's ``main(argv)``) is a
 ``OneLineParser``: bad input is one ``UsageError`` line naming the option and value, exit
-code 2, no usage dump. Kept apart from ``bench.cli`` so the experiments can use it without
+code 2, no usage dump. Kept apart from ``bench.cli.main`` so the experiments can use it without
 importing the command line that dispatches to them.
 """
 

@@ -19,11 +19,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from . import meta, metrics
+from bench.results import meta, metrics
+from bench.results.reader import Results, read_results
+
 from .errors import DataFileError, ReportError
 from .report.document import Bullets, Heading, Para, Table, to_markdown
 from .report.formats import mm, ratio, sci, us
-from .results import Results, read_results
 
 THRESHOLDS_FILE = Path(__file__).with_name("compare_thresholds.toml")
 KEYS = ["scenario", "solver", "profile", "mode"]
@@ -84,7 +85,7 @@ class Regression:
 
 def repeat_spread(steps: pd.DataFrame) -> pd.DataFrame:
     """Per job: the median over repeats of each repeat's median per-step native time (s,
-    ``bench.metrics.native_times``: what ``p50_time`` summarises), the relative IQR of those
+    ``bench.results.metrics.native_times``: what ``p50_time`` summarises), the relative IQR of those
     per-repeat medians (0 with one repeat), and the repeat count."""
     steps = steps.assign(native_time=metrics.native_times(steps))
     per_rep = steps.groupby(KEYS + ["repeat"], observed=True)["native_time"].median()

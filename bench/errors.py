@@ -68,4 +68,4 @@ class OptionError(BenchError, ValueError):
 
 class SchemaError(BenchError, ValueError):
     """Rows that do not fit the results schema (a column missing or unexpected, a value
-    outside its set): a writer out of step with ``bench.storage``."""
+    outside its set): a writer out of step with ``bench.results.storage``."""

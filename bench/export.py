@@ -45,12 +45,13 @@ from typing import Any, Sequence
 import numpy as np
 import pandas as pd
 
+from bench.results import folder as results_folder
+from bench.results import storage
+from bench.results.rows import qp_of_row
 from solvers.kkt import residuals
 
-from . import results_folder, storage
 from .arguments import OneLineParser
 from .errors import BenchError
-from .rows import qp_of_row
 
 #: the formats ``export`` writes
 FORMATS = ("qpbenchmark",)
@@ -62,7 +63,7 @@ QPBENCHMARK_KEYS = ("P", "q", "G", "h", "A", "b", "lb", "ub", "name")
 EXPORT_MODES = ("replay", "closed_loop")
 
 #: the qpbenchmark settings group the exported test set declares and its command runs: the
-#: one whose thresholds (1e-6) the project's mid profile mirrors (bench/qpb_criterion.toml)
+#: one whose thresholds (1e-6) the project's mid profile mirrors (bench/results/qpb_criterion.toml)
 QPBENCHMARK_SETTINGS = "mid_accuracy"
 
 #: the author field of qpbenchmark's report (it asks on standard input without one)

@@ -7,7 +7,7 @@
   block or an inline code span, is parsed by the command line's own parser, and the names
   it gives (suites, scenarios, families, solvers, profiles, modes, formulations, fit
   spaces, batch settings) are checked against what the code has: a ``run`` is planned by
-  ``bench.cli.plan_from_args`` itself (its scenarios loaded, generated families drawn
+  ``bench.cli.main.plan_from_args`` itself (its scenarios loaded, generated families drawn
   once per family and size). ``--help``, ``list`` and ``scenario`` are run for real.
 - The solver count and tables match ``docs/tools/solver_tables.py``'s output.
 
@@ -149,7 +149,7 @@ def all_blocks() -> list[Block]:
 def _bench_argv(words: list[str]) -> list[str] | None:
     """The benchmark's own arguments if ``words`` invoke it (the subcommand first), else
     None."""
-    from bench.cli import DELEGATED_MAIN
+    from bench.cli.main import DELEGATED_MAIN
 
     while words and re.match(r"^[A-Za-z_][A-Za-z0-9_]*=", words[0]):
         words = words[1:]  # PYTHONPATH=. python -m ...
@@ -200,10 +200,10 @@ class _Parsed(BaseException):
 
 def parse(argv: list[str], main: Any = None) -> argparse.Namespace:
     """``argv`` parsed by the very parser its command builds (``main``, by default
-    ``bench.cli.main``, with ``OneLineParser.parse_args`` stopped right after parsing).
+    ``bench.cli.main.main``, with ``OneLineParser.parse_args`` stopped right after parsing).
     AssertionError with the command's one-line error when it does not parse."""
-    from bench import cli
     from bench.arguments import OneLineParser
+    from bench.cli import main as cli
 
     main = main or cli.main
     real = OneLineParser.parse_args
@@ -291,7 +291,7 @@ _API: _DrawnOnce | None = None
 
 
 def _check_run(ns: argparse.Namespace, cwd: Path) -> None:
-    from bench import cli
+    from bench.cli import main as cli
 
     global _API
     _check_scenarios(_split(ns.scenario), cwd)
@@ -316,7 +316,7 @@ def _check_report(ns: argparse.Namespace) -> None:
 def _check_common(ns: argparse.Namespace) -> None:
     """The names every other command may take, by option."""
     import scenarios
-    from bench.suites import MODES
+    from bench.plan.suites import MODES
     from solvers.profiles import get as get_profile
 
     names = _solver_names()
@@ -356,7 +356,7 @@ def _check_batch(ns: argparse.Namespace) -> None:
 def check_command(argv: list[str], cwd: Path) -> None:
     """Fail (AssertionError or the project's own error) unless ``argv`` is a command the
     benchmark takes, with names it knows."""
-    from bench import cli
+    from bench.cli import main as cli
 
     if argv and argv[0].startswith("<module "):  # python -m bench.X, X not a command
         module = argv[0].removeprefix("<module ").rstrip(">")

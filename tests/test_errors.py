@@ -17,9 +17,9 @@ import bench.errors as bench_errors
 import scenarios.errors as scenario_errors
 import solvers
 import solvers.errors as solver_errors
-from bench import metrics, storage
 from bench.errors import DataFileError, OptionError, SchemaError, SelectionError
 from bench.report.animation import frame_stride
+from bench.results import metrics, storage
 from scenarios.errors import ModelError, ScenarioError
 from scenarios.kinematics import PlanarArm
 from solvers import StepQP

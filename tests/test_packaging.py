@@ -70,7 +70,7 @@ def test_the_wheel_holds_every_file_of_the_packages(wheel):
     expected = package_files(REPO)
     data = {f for f in expected if not f.endswith(".py")}
     # the data files read at run time are there to be checked (TOML files at several depths)
-    assert {"bench/suites.toml", "scenarios/data/case_i.toml"} <= data
+    assert {"bench/plan/suites.toml", "scenarios/data/case_i.toml"} <= data
     with zipfile.ZipFile(wheel) as zf:
         names = set(zf.namelist())
     missing = sorted(expected - names)

@@ -771,7 +771,7 @@ def summary(df: Any, settings: BatchSettings, skipped: dict[str, str]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
 
-    from .. import meta
+    from bench.results import meta
 
     ap = OneLineParser(prog="python -m bench batch", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=Path("results/batch"), help="output folder")

@@ -35,10 +35,11 @@ import time
 from pathlib import Path
 from typing import Sequence
 
-from .. import storage
+from bench.plan.suites import SUITES
+from bench.results import storage
+
 from ..arguments import OneLineParser
 from ..arguments import number as _number
-from ..suites import SUITES
 
 #: most local workers to scale to: one process each on this machine
 MAX_WORKERS = 256
@@ -48,7 +49,7 @@ _CPU = re.compile(r"^client cpu ([0-9.]+) s$", re.M)
 _CLIENT = (
     "import atexit, sys, time\n"
     "atexit.register(lambda: print(f'client cpu {time.process_time():.3f} s', file=sys.stderr))\n"
-    "from bench.cli import main\n"
+    "from bench.cli.main import main\n"
     "sys.exit(main(sys.argv[1:]))\n"
 )
 

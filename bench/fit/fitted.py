@@ -16,8 +16,9 @@ from pathlib import Path
 
 import pandas as pd
 
+from bench.results.claims import Claim, Verdict, evaluate_all
+
 from ..errors import DataFileError
-from ..report.claims import Claim, Verdict, evaluate_all
 
 FITTED_FILE = Path(__file__).with_name("fitted.toml")
 

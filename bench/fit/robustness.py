@@ -18,7 +18,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from ..report.claims import load_claims
+from bench.results.claims import load_claims
+
 from .search import Scored
 from .space import PARAMETERS, Space
 

@@ -1,5 +1,5 @@
 """Evaluate readings: each reading's closed loop and its free twin's, with the exact
-reference solver, judged by the paper's claims (``bench.report.claims``).
+reference solver, judged by the paper's claims (``bench.results.claims``).
 
 Readings are evaluated in a process pool (``workers`` processes; the order of the rows
 never depends on it) and each worker keeps the free twins it has run, since many readings
@@ -22,10 +22,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from bench.results.claims import Claim, Verdict, evaluate_all, load_claims
 from scenarios import from_text, simulate
 from scenarios.config import merged_data
 
-from ..report.claims import Claim, Verdict, evaluate_all, load_claims
 from .reading import ReadingSkipped, build_reading, scaled_rules
 from .space import Space, draw, draw_near
 
@@ -160,7 +160,7 @@ def evaluate_readings(
     ``workers`` > 1 runs them in that many processes; ``client`` (a
     ``distributed.Client``) runs them as Dask tasks instead. The result is the same.
     """
-    from ..report.claims import CLAIMS_FILE
+    from bench.results.claims import CLAIMS_FILE
 
     case_data = merged_data(space.case)
     cfile = str(claims_file or CLAIMS_FILE)

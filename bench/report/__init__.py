@@ -1,7 +1,7 @@
 """``python -m bench report DIR [--out PATH]``: a results folder -> report.md + report.html.
 
 ``write_report`` assembles the report (``build``) from the results reader
-(``bench.results``), the tables (``tables``), the paper's claims (``claims`` and
+(``bench.results.reader``), the tables (``tables``), the paper's claims (``claims`` and
 ``claims.toml``), the figures (``figures``) and the animation (``animation``), and writes
 it through the document model (``document``). Number formats are in ``formats``.
 """

@@ -4,7 +4,8 @@ matrices (success, p50; p95 and max on demand) and the one-row-per-solver overvi
 A scenario's *family* is the ``family`` its meta.json entry records (generated scenarios),
 else its case (the name without the ``_free`` suffix, as ``Results.case_groups``); its
 *size* is its joint count n (``findings.scenario_sizes``). Replay steps of the scenarios
-of one column are pooled (``bench.results.pooled``) before ``bench.metrics.summarise_steps``.
+of one column are pooled (``bench.results.reader.pooled``) before
+``bench.results.metrics.summarise_steps``.
 """
 
 from __future__ import annotations
@@ -14,8 +15,9 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from .. import metrics
-from ..results import FREE_SUFFIX, Results, pooled
+from bench.results import metrics
+from bench.results.reader import FREE_SUFFIX, Results, pooled
+
 from .document import Table
 from .findings import scenario_sizes
 from .formats import count, pct, ratio, us

@@ -24,7 +24,7 @@ Every solver keeps one colour, line style and marker across the report's figures
 of its group's colour). Figures are written to ``figures/`` beside the report as PNG and
 SVG; report.html embeds them (the solver figures as inline SVG one can zoom and toggle
 solvers in), has sortable and filterable tables, and opens offline. Every number comes
-from ``bench.metrics`` or the stored trajectories.
+from ``bench.results.metrics`` or the stored trajectories.
 """
 
 from __future__ import annotations
@@ -36,10 +36,11 @@ from typing import Any, Callable, Sequence
 
 import pandas as pd
 
-from .. import metrics
+from bench.results import claims as claims_mod
+from bench.results import metrics
+from bench.results.reader import Results, pooled, read_results
+
 from ..errors import ReportError
-from ..results import Results, pooled, read_results
-from . import claims as claims_mod
 from . import figures, findings, protocol, scenario_figures
 from .document import Block, Bullets, Figure, Heading, Para, to_html, to_markdown
 from .groups import GROUPS_FILE, SolverGroups, load_groups
@@ -273,7 +274,7 @@ def write_report(
         The ``summary.csv`` of ``python -m bench work-precision`` to include; default:
         ``results_dir/work_precision/summary.csv`` when it exists, else none.
     claims_file : Path or str, optional
-        The paper's claims to check (default ``bench/report/claims.toml``).
+        The paper's claims to check (default ``bench/results/claims.toml``).
     animate : bool
         Write one animated GIF per case (default True).
     gif_stride : int

@@ -15,11 +15,11 @@ from pathlib import Path
 import pandas as pd
 
 import scenarios
+from bench.results import storage
+from bench.results.meta import sha256
+from bench.results.reader import Results
 from scenarios import config as scenarios_config
 
-from .. import storage
-from ..meta import sha256
-from ..results import Results
 from .document import Table
 
 REPRODUCERS = "reproducers"

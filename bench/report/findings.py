@@ -6,7 +6,7 @@ of the table or figure that shows the detail (``link``). Replay findings use the
 jobs (every solver on the same problems); closed-loop findings use each solver's own run.
 
 "Passes every step" means: every replay job of the solver at that size finished, and
-every (step, repeat) solve passed (``bench.metrics.passed``: within the profile's
+every (step, repeat) solve passed (``bench.results.metrics.passed``: within the profile's
 tolerance of the reference, equality and bound residuals too). A *false optimum* is a
 step a solver reported ``optimal`` whose answer did not pass. The exact solver is the
 yardstick, never a contender for "fastest".
@@ -19,9 +19,10 @@ from typing import Any
 
 import pandas as pd
 
-from .. import metrics
-from ..results import Results, pooled
-from . import claims as claims_mod
+from bench.results import claims as claims_mod
+from bench.results import metrics
+from bench.results.reader import Results, pooled
+
 from .document import Heading
 from .formats import us
 from .groups import EXACT, NETWORK, SolverGroups
@@ -79,7 +80,7 @@ def _not_done(res: Results, mode: str, profile: str) -> pd.DataFrame:
 
 
 def replay_by_solver(res: Results, profile: str, scenarios: list[str]) -> pd.DataFrame:
-    """Pooled replay summary (``bench.metrics.summarise_steps``) of ``scenarios``, one row
+    """Pooled replay summary (``bench.results.metrics.summarise_steps``) of ``scenarios``, one row
     per solver, with ``complete``: every replay job of the solver there finished and
     ``passes_all``: complete and success rate 1."""
     st = res.replay(profile)
@@ -132,7 +133,7 @@ def fastest_native(
 
 def fastest(res: Results, profile: str, groups: SolverGroups, anchor: str) -> list[Finding]:
     """Per problem size: the fastest solver (least p50 per-step call time, what a user pays:
-    ``bench.metrics.call_time``) that passes every step, with its native p50 beside,
+    ``bench.results.metrics.call_time``) that passes every step, with its native p50 beside,
     and the fastest network with its ratio to that solver's call p50."""
     sizes = scenario_sizes(res)
     out = []

@@ -1,6 +1,6 @@
 """Which machines the timings came from: the report says so when they are not one CPU model.
 
-A run on a Dask cluster (bench.executors.dask) may time its jobs on hosts of different CPU
+A run on a Dask cluster (bench.run.executors.dask) may time its jobs on hosts of different CPU
 models; a ranking that pools them compares machines as much as solvers. jobs.parquet
 gives each job's ``host``, meta.json's ``cluster.hosts`` (and each resume's) its CPU model.
 """
@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import pandas as pd
 
-from ..meta import cluster_hosts
-from ..results import Results
+from bench.results.meta import cluster_hosts
+from bench.results.reader import Results
+
 from .document import Block, Para, Table
 
 

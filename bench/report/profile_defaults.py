@@ -11,9 +11,9 @@ made before the rule existed ran at the written values).
 
 from __future__ import annotations
 
+from bench.results.reader import Results
 from solvers.profiles import get, library_defaults, looser_settings
 
-from ..results import Results
 from .document import Table
 
 

@@ -2,7 +2,7 @@
 
 Two causes, both from the results folder: jobs run side by side (meta.json's
 ``timing_protocol.side_by_side`` > 1, i.e. ``--jobs N`` or ``--cluster local:N`` with
-N > 1; ``bench.meta.protocol_of`` for folders written before it was recorded), and timing
+N > 1; ``bench.results.meta.protocol_of`` for folders written before it was recorded), and timing
 jobs that started or ended on a loaded machine (jobs.parquet ``load_before`` /
 ``load_after``, the 1-minute load average, above the host's CPU count).
 """
@@ -12,8 +12,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .. import meta
-from ..results import Results
+from bench.results import meta
+from bench.results.reader import Results
+
 from .document import Block, Para
 
 

@@ -8,8 +8,9 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from bench.results.reader import Results
+
 from ..errors import ReportError
-from ..results import Results
 
 SETTINGS_FILE = Path(__file__).with_name("scenario_figures.toml")
 KEYS = ("max_scenarios",)

@@ -12,9 +12,10 @@ from typing import Sequence
 
 import pandas as pd
 
+from bench.plan.suites import Job
+from bench.results.reader import SOURCE, Results
+
 from ..errors import ReportError
-from ..results import SOURCE, Results
-from ..suites import Job
 from .aggregate import scenario_family
 from .groups import SolverGroups
 

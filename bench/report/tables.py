@@ -1,4 +1,4 @@
-"""The report's tables, built from a results folder (``bench.results.Results``).
+"""The report's tables, built from a results folder (``bench.results.reader.Results``).
 
 Numbers are written with the fixed formats of ``bench.report.formats`` (so two runs diff
 line by line). Rows are sorted by a stated key with the solver name as the tie-break; the
@@ -13,8 +13,9 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import pandas as pd
 
-from .. import metrics
-from ..results import Results, pooled
+from bench.results import metrics
+from bench.results.reader import Results, pooled
+
 from .document import Bullets, Table
 from .formats import count, iters, mm, pct, ratio, sci, us
 

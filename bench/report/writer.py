@@ -14,8 +14,9 @@ from typing import TYPE_CHECKING, Any, Callable, Protocol, Sequence
 if TYPE_CHECKING:  # types only: the section modules import this one
     import pandas as pd
 
-    from ..results import Results
-    from .claims import Claim, Verdict
+    from bench.results.claims import Claim, Verdict
+    from bench.results.reader import Results
+
     from .document import Block
     from .findings import Finding
     from .groups import SolverGroups

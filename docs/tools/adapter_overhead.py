@@ -9,7 +9,7 @@ the first of each repeat (the first sets up):
 
 - ``call``: median ``Solution.call_time`` (StepQP handed over to u and status held: the
   region ``Solver.solve`` times for every solver, the claim check outside it);
-- ``native``: median ``bench.metrics.native_time`` (the library's own reported time where
+- ``native``: median ``bench.results.metrics.native_time`` (the library's own reported time where
   it reports one, else the adapter's ``solve_time``);
 - ``overhead``: the median of ``call - native`` per step, the adapter's Python and the
   library's Python binding together.
@@ -30,8 +30,8 @@ import statistics  # noqa: E402
 
 import scenarios  # noqa: E402
 import solvers  # noqa: E402
-from bench.metrics import native_time  # noqa: E402
-from bench.rows import info_times  # noqa: E402
+from bench.results.metrics import native_time  # noqa: E402
+from bench.results.rows import info_times  # noqa: E402
 
 DIRECT = ("daqp", "proxqp", "piqp", "clarabel", "quadprog", "highs")
 

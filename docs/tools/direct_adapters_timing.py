@@ -10,7 +10,7 @@ step but the first of each repeat (the first sets up):
 
 - ``call``: ``Solution.call_time``, the benchmark's call time (the same region for every
   solver: StepQP in to u and status out, the claim check excluded);
-- ``native``: ``bench.metrics.native_time`` (the library's own reported solve time where
+- ``native``: ``bench.results.metrics.native_time`` (the library's own reported solve time where
   it reports one, else the compiled call), with its source;
 - ``outer``: the whole ``solver.solve(qp)`` wall time around it (the claim check included).
 
@@ -31,8 +31,8 @@ import time  # noqa: E402
 from typing import Any  # noqa: E402
 
 import solvers  # noqa: E402
-from bench.metrics import native_time  # noqa: E402
-from bench.rows import info_times  # noqa: E402
+from bench.results.metrics import native_time  # noqa: E402
+from bench.results.rows import info_times  # noqa: E402
 from solvers.problems import control_sequence  # noqa: E402
 
 SOLVERS = (

@@ -1,7 +1,7 @@
 """Collisions of the exact reference's closed loops under formulation variants, judged.
 
 For each generated scenario ``FAMILY`` seed in ``FIRST..LAST`` and each variant: the
-judge's collision steps (``bench.judge.closed_loop_figures``: at every step and between
+judge's collision steps (``bench.results.judge.closed_loop_figures``: at every step and between
 steps), the least swept clearance and the largest path error; then one line per variant
 with the scenarios colliding, the collision steps, the least clearance and the path
 error p50 / max (mm). The tables of docs/MODEL.md ("A weighting that avoids").
@@ -17,7 +17,7 @@ import sys
 
 import scenarios
 import solvers
-from bench.judge import closed_loop_figures
+from bench.results.judge import closed_loop_figures
 
 
 def run(family: str, seed: int, variant: str) -> tuple[int, float, float]:

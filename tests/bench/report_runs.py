@@ -17,7 +17,7 @@ from pathlib import Path
 import pandas as pd
 
 import solvers
-from bench import storage
+from bench.results import storage
 
 REPO = Path(__file__).resolve().parents[2]
 PREFERRED = ("reference", "osqp", "qpsolvers-daqp")

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from bench import cli, compare
-
-from .report_runs import copy_run, read_part, small_run, write_part
+from bench import compare
+from bench.cli import main as cli
+from tests.bench.report_runs import copy_run, read_part, small_run, write_part
 
 REPLAY = "case_i/{}/mid/replay"
 CLOSED = "case_i/{}/mid/closed_loop"
@@ -60,7 +60,7 @@ def test_slower_solver_and_new_failures_are_named(tmp_path):
 
 def test_a_job_that_no_longer_finishes_is_a_regression(tmp_path):
     b = copy_run(tmp_path / "b")
-    from bench import storage
+    from bench.results import storage
 
     job = REPLAY.format("osqp")
     (b / "steps.parquet" / storage.part_name(job)).unlink()
@@ -181,14 +181,14 @@ def test_a_damaged_folder_is_refused_by_compare(tmp_path, capsys):
 
 
 def compare_part(solver: str) -> str:
-    from bench import storage
+    from bench.results import storage
 
     return storage.part_name(REPLAY.format(solver))
 
 
 def test_a_changed_base_changes_the_content_hash(tmp_path):
     """A file's own hash misses a change in the file it inherits from."""
-    from bench.meta import content_sha256, sha256
+    from bench.results.meta import content_sha256, sha256
 
     base, child = tmp_path / "b.toml", tmp_path / "c.toml"
     base.write_text('base = "case_i"\n')

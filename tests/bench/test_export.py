@@ -20,8 +20,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench import cli, export
-from bench.rows import qp_of_row
+from bench import export
+from bench.cli import main as cli
+from bench.results.rows import qp_of_row
 from tests.bench.report_runs import small_run
 
 qpbenchmark = pytest.importorskip("qpbenchmark")

@@ -327,7 +327,7 @@ def test_the_step_maximum_runs_within_the_default_job_limit():
     import time
 
     import solvers
-    from bench.cli import build_parser
+    from bench.cli.main import build_parser
     from scenarios.config import MAX_STEPS
 
     sc = scenarios.load("case_i")

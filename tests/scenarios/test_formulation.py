@@ -301,7 +301,7 @@ def test_yield_softens_the_tracking_only_while_a_link_is_in_danger():
 def test_yield_avoids_where_exact_tracking_cannot():
     """pa10 seed 8: with exact tracking no step keeps the start clearance (the least loss
     is > 0), so the paper's weighting collides; yielding it does not."""
-    from bench.judge import closed_loop_figures
+    from bench.results.judge import closed_loop_figures
 
     sc = scenarios.generate("pa10", 8)
     hard = closed_loop_figures(scenarios.simulate(sc, solvers.make("reference")))

@@ -1,6 +1,6 @@
 """Solver comparisons: per-step time ECDFs, Dolan-More performance profiles, work-precision.
 
-Inputs come from ``bench.metrics`` (``per_step``, ``performance_ratios``,
+Inputs come from ``bench.results.metrics`` (``per_step``, ``performance_ratios``,
 ``summarise_steps``); times in s there, drawn in us on log axes.
 """
 
@@ -48,7 +48,7 @@ WP_TIME_LABEL = {
     "p50_call_time": "per-step call time (us, what a user pays: front end included",
     "p50_time": "per-step native time (us, the library's own reported solve",
 }
-#: the x-axis words of each per-step time (``bench.metrics.TIME_COLUMNS``)
+#: the x-axis words of each per-step time (``bench.results.metrics.TIME_COLUMNS``)
 TIME_LABEL = {
     "call_time": "per-step call time t (us, what a user pays: front end included",
     "native_time": (
@@ -92,7 +92,7 @@ def ecdf_figure(
 ) -> Figure:
     """Fraction of steps a solver *passed* within time t, vs t (us, log): one line per solver.
 
-    ``per_step``: ``bench.metrics.per_step`` rows (solver, call_time and native_time s,
+    ``per_step``: ``bench.results.metrics.per_step`` rows (solver, call_time and native_time s,
     passed); ``time``: which of the two is t (the call time a user pays, by default). A
     curve ends at the solver's pass rate; failed steps never count as solved. ``names``:
     the solvers to draw (default all, sorted).
@@ -143,7 +143,7 @@ def performance_profile_figure(
 ) -> Figure:
     """Dolan-More profile: fraction of problems with ratio <= tau vs tau (log), per solver.
 
-    ``ratios``: ``bench.metrics.performance_ratios`` rows (solver, ratio; inf = not passed),
+    ``ratios``: ``bench.results.metrics.performance_ratios`` rows (solver, ratio; inf = not passed),
     computed over every solver (so "best" means best of all); ``names``: the solvers to
     draw (default all).
     """
@@ -168,8 +168,8 @@ def group_panels_figure(
 ) -> Figure:
     """One panel per solver group, every solver of the group drawn in it, shared axes.
 
-    ``kind``: ``"ecdf"`` (``data`` = ``bench.metrics.per_step`` rows) or ``"profile"``
-    (``data`` = ``bench.metrics.performance_ratios`` rows over every solver).
+    ``kind``: ``"ecdf"`` (``data`` = ``bench.results.metrics.per_step`` rows) or ``"profile"``
+    (``data`` = ``bench.results.metrics.performance_ratios`` rows over every solver).
     """
     if kind not in ("ecdf", "profile"):
         raise SelectionError.not_one_of("group_panels_figure", "kind", kind, ["ecdf", "profile"])

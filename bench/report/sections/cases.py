@@ -6,8 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import scenarios as scenarios_pkg
+from bench.results import metrics
 
-from ... import metrics
 from .. import failures, figures, scenario_figures, tables
 from ..animation import frame_stride, write_gif
 from ..document import Details, Figure, Heading, Para

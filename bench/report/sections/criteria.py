@@ -1,8 +1,8 @@
 """The report's two success criteria side by side (issue 11): this project's and qpbenchmark's.
 
-This project's pass test (``bench.metrics.passed``) holds a step's answer against the
+This project's pass test (``bench.results.metrics.passed``) holds a step's answer against the
 exact reference: max |u - u_ref| and the equality, bound and row residuals within the
-profile's tolerance. qpbenchmark's (``bench.qpb_criterion``, from the steps table's
+profile's tolerance. qpbenchmark's (``bench.results.qpb_criterion``, from the steps table's
 ``qpb_success``) needs no reference: the library reported success and the primal residual,
 dual residual and duality gap computed from its own multipliers are each below
 qpbenchmark's thresholds for the profile. Per (profile, mode) and solver the section gives
@@ -23,8 +23,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ...qpb_criterion import thresholds
-from ...results import Results
+from bench.results.qpb_criterion import thresholds
+from bench.results.reader import Results
+
 from ..document import Block, Heading, Para, Table
 from ..formats import NA, count, pct, sci
 from ..writer import Writer
@@ -120,7 +121,7 @@ def blocks(res: Results) -> list[Block]:
             "and the primal residual, the dual residual and the duality gap computed from "
             "the solver's own multipliers are each below its thresholds ("
             + "; ".join(_threshold_text(p) for p in sorted(set(r["profile"])))
-            + "; bench/qpb_criterion.toml cites where qpbenchmark sets them). A step "
+            + "; bench/results/qpb_criterion.toml cites where qpbenchmark sets them). A step "
             "without multipliers is not judged by it. *Only ref* / *only qpb*: steps that "
             "pass by one criterion alone (first repeat of each step)."
         ),

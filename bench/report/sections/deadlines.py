@@ -2,7 +2,7 @@
 
 Per profile, per QP size n (number of variables, the length of the steps' answers ``u``)
 and per solver: the share of replay solves whose call finished within 10 us, 100 us and
-1 ms and whose answer passed (``bench.metrics.deadline_shares``). Every solve counts
+1 ms and whose answer passed (``bench.results.metrics.deadline_shares``). Every solve counts
 (every step of every repeat), so the tail decides, not the median.
 """
 
@@ -12,8 +12,9 @@ from typing import TYPE_CHECKING
 
 import pandas as pd
 
-from ... import metrics
-from ...results import Results
+from bench.results import metrics
+from bench.results.reader import Results
+
 from ..document import Heading, Para, Table
 from ..formats import pct, us
 from ..selection import run_title

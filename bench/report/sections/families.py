@@ -22,8 +22,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ... import storage
-from ...results import Results
+from bench.results import storage
+from bench.results.reader import Results
+
 from ..document import Heading, Para, Table
 from ..formats import pct, us
 from ..writer import Writer
@@ -97,7 +98,7 @@ def _highlighted(table: pd.DataFrame, networks: tuple[str, ...]) -> list[str]:
 
 def by_n(res: Results, info: pd.DataFrame, mode: str = "replay") -> pd.DataFrame:
     """Per (family, n, solver): medians over the family's scenarios at that n of the
-    p50 / p95 call time (s, what a user pays per step: ``bench.metrics.call_time``) and
+    p50 / p95 call time (s, what a user pays per step: ``bench.results.metrics.call_time``) and
     the mean success rate."""
     s = res.summary
     s = s[s["mode"] == mode].merge(info[["scenario", "family", "n"]], on="scenario")

@@ -16,8 +16,9 @@ from typing import Any
 
 import pandas as pd
 
+from bench.results.claims import Claim, Verdict
+
 from ...fit.fitted import FITTED_FILE, Fitted, judge, load_fitted
-from ..claims import Claim, Verdict
 from ..document import Block, Heading, Para, Table
 from ..writer import Writer
 

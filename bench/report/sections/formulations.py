@@ -14,7 +14,7 @@ puts them side by side, per profile:
 - replay per (base scenario, solver): success and p50 per kind, and the p50 ratio of each
   kind with rows to ``fuzzy_weighting`` (the cost of the rows on the same path).
 
-Every figure comes from the stored runs, trajectories and ``bench.metrics`` summaries.
+Every figure comes from the stored runs, trajectories and ``bench.results.metrics`` summaries.
 A run without the axis (one kind per base scenario) gets no section.
 """
 
@@ -27,9 +27,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from bench.results.reader import Results
 from scenarios import FORMULATIONS as KINDS
 
-from ...results import Results
 from ..document import Block, Heading, Para, Table
 from ..formats import NA, count, mm, pct, ratio, us
 from ..writer import Writer
@@ -78,7 +78,7 @@ def closed_loop_frame(res: Results, profile: str) -> pd.DataFrame:
     """One row per (base, solver, kind) of the closed-loop jobs at ``profile``: the run's
     ``min_clearance, collisions, max_path_error, fallbacks`` (runs table, SI), its
     ``smoothness`` (rad/s) and ``p50_time`` (s, on its own problems: the p50 call time,
-    what a user pays per step, ``bench.metrics.call_time``)."""
+    what a user pays per step, ``bench.results.metrics.call_time``)."""
     ax = axis(res)
     runs = res.runs
     if ax.empty or runs.empty:
@@ -98,7 +98,7 @@ def closed_loop_frame(res: Results, profile: str) -> pd.DataFrame:
 
 
 def replay_frame(res: Results, profile: str) -> pd.DataFrame:
-    """The replay summaries (``bench.metrics.summarise_steps``) at ``profile`` of the
+    """The replay summaries (``bench.results.metrics.summarise_steps``) at ``profile`` of the
     scenarios on the axis, with their ``base`` and ``kind``."""
     ax = axis(res)
     summ = res.summary

@@ -6,8 +6,9 @@ from __future__ import annotations
 
 import pandas as pd
 
-from ... import metrics
-from ...results import pooled
+from bench.results import metrics
+from bench.results.reader import pooled
+
 from .. import figures
 from ..document import Details, Heading, Para, Table
 from ..formats import sci, us

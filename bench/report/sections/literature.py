@@ -20,9 +20,10 @@ from typing import Any, Callable
 import numpy as np
 import pandas as pd
 
+from bench.results.claims_file import check_param_keys, read_claims
+from bench.results.reader import SOURCE, Results
+
 from ...errors import DataFileError
-from ...results import SOURCE, Results
-from ..claims_file import check_param_keys, read_claims
 from ..document import Heading, Para, Table
 from ..formats import iters, pct, us
 from ..writer import Writer
@@ -491,7 +492,7 @@ def unfinished_table(res: Results, names: list[str]) -> Table | None:
         ["solver", "profile", "mode", "outcome", "jobs", "cases", "message (first)"],
         rows,
         ["l", "l", "l", "l", "r", "l", "l"],
-        note="timed_out: the job ran past the suite's job time limit (bench/suites.toml, "
+        note="timed_out: the job ran past the suite's job time limit (bench/plan/suites.toml, "
         "timeout; `bench run --timeout`) and its worker was killed; its rows are absent "
         "from the tables above.",
     )

@@ -24,8 +24,9 @@ import re
 import numpy as np
 import pandas as pd
 
+from bench.results.reader import Results
+
 from ...errors import ReportError
-from ...results import Results
 from ..document import Details, Heading, Table
 from ..formats import NA
 from ..writer import Writer

@@ -1,9 +1,10 @@
-"""The paper's claims (``bench.report.claims``, ``claims.toml``) judged on the
+"""The paper's claims (``bench.results.claims``, ``claims.toml``) judged on the
 reference-driven run and on each solver's own closed loop."""
 
 from __future__ import annotations
 
-from .. import claims as claims_mod
+from bench.results import claims as claims_mod
+
 from ..document import Heading, Para, Table
 from ..writer import Writer, display_path
 

@@ -1,9 +1,9 @@
 """Which formulation, and which solver, keeps the arm safe: the ``safety`` suite's figures.
 
-From a run's closed-loop jobs under several formulations (``bench.formulations``; the
+From a run's closed-loop jobs under several formulations (``bench.plan.formulations``; the
 ``safety`` suite): per formulation and solver, the share of scenarios that finish
 collision-free (the runs table's ``collisions``: the independent judge's count, at every
-step and between steps, ``bench.judge``), the least clearance (swept where judged), the
+step and between steps, ``bench.results.judge``), the least clearance (swept where judged), the
 path error (p50 and max over the scenarios' largest errors), fallback and infeasible steps
 and the p50 call time per step; per solver, its refused answers (steps whose answer the
 loop did not apply: the fallback ran) and the *refusal collisions*: runs with refused
@@ -27,8 +27,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from bench.results.reader import Results
+
 from ...errors import ReportError
-from ...results import Results
 from ..document import Block, Heading, Para, Table
 from ..formats import NA, mm, pct, us
 from ..writer import Writer
@@ -144,7 +145,7 @@ def twin_clearance(sc: Any) -> float:
     to ``sc``'s obstacles, at its steps, by the judge's distances; +inf without obstacles."""
     import scenarios
     import solvers
-    from bench.judge import body_of, link_clearances
+    from bench.results.judge import body_of, link_clearances
 
     key = str(getattr(sc, "text", "") or "")
     if key and key in _TWINS:

@@ -17,8 +17,9 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
+from bench.results.reader import Results
+
 from ...errors import ReportError
-from ...results import Results
 from ..animation import frame_stride
 from ..document import Heading, Html, Para, Table
 from ..figures import arm3d

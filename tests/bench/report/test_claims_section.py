@@ -11,11 +11,11 @@ from pathlib import Path
 
 import pytest
 
-from bench.report import build, claims, findings, groups
+from bench.report import build, findings, groups
 from bench.report.sections import paper_claims
-from bench.results import read_results
-
-from ..report_runs import REPO, small_run
+from bench.results import claims
+from bench.results.reader import read_results
+from tests.bench.report_runs import REPO, small_run
 
 
 def _claims_section(run: Path, folder: Path) -> str:

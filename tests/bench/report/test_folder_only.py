@@ -13,13 +13,13 @@ import pytest
 
 import scenarios
 import solvers
-from bench import meta
 from bench.errors import ReportError
 from bench.fit.fitted import load_fitted
-from bench.report import claims, groups
+from bench.report import groups
 from bench.report.document import Block, to_markdown
 from bench.report.sections import fit, summary
-from bench.results import Results
+from bench.results import claims, meta
+from bench.results.reader import Results
 
 
 def _results(solver_meta: dict[str, Any], names: list[str]) -> Results:

@@ -8,11 +8,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench import report, results
-from bench.report import build, claims, findings, groups
+from bench import report
+from bench.report import build, findings, groups
 from bench.report.sections import motion
-
-from ..report_runs import copy_run, read_part, write_part
+from bench.results import claims
+from bench.results import reader as results
+from tests.bench.report_runs import copy_run, read_part, write_part
 
 JOB = "case_i/osqp/mid/closed_loop"
 SPIKE_STEP, SPIKE_JOINT = 100, 1  # joint index 1: joint 2 numbered from 1

@@ -13,13 +13,14 @@ from pathlib import Path
 
 import pytest
 
-from bench import metrics, report, results
+from bench import report
 from bench.errors import ReportError
 from bench.report import groups, scenario_figures, selection
 from bench.report.formats import us
-from bench.results import pooled
-
-from ..report_runs import REPO, small_run
+from bench.results import metrics
+from bench.results import reader as results
+from bench.results.reader import pooled
+from tests.bench.report_runs import REPO, small_run
 
 DATA = REPO / "scenarios" / "data"
 

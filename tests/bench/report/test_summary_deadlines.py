@@ -11,8 +11,7 @@ import pytest
 
 from bench import report
 from bench.report import build
-
-from ..report_runs import copy_run, read_part, small_run, write_part
+from tests.bench.report_runs import copy_run, read_part, small_run, write_part
 
 SLOW = 2e-3  # s: past every deadline
 

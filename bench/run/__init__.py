@@ -1,0 +1,1 @@
+"""Running a plan: the runner, its executors, workers, sources and the lock."""
