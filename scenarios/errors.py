@@ -25,8 +25,10 @@ class ScenarioError(ArmBenchError, ValueError):
     def __init__(self, path: str | Path, key: str, value: object, expected: str) -> None:
         self.path, self.key, self.value, self.expected = str(path), key, value, expected
         shown = repr(value)
-        if len(shown) > 120:  # a 400-digit integer or a whole table: enough to find it
-            shown = shown[:100] + f"... ({len(shown)} characters)"
+        # a 400-digit integer or a whole table: enough to find it (a long path and the
+        # reason beside it, as a URDF's errors give, stay whole)
+        if len(shown) > 240:
+            shown = shown[:200] + f"... ({len(shown)} characters)"
         super().__init__(f"{path}: {key} = {shown}: expected {expected}")
 
 

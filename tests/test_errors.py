@@ -171,3 +171,14 @@ def test_option_error_names_the_option_value_and_what_is_expected():
 def test_a_row_outside_the_schema_is_a_schema_error():
     with pytest.raises(SchemaError, match="missing column"):
         storage.to_table(storage.STEPS, pd.DataFrame({"x": [1]}))
+
+
+def test_a_scenario_error_keeps_a_long_path_whole_and_cuts_a_huge_value():
+    """A URDF error's value (a temp path and the reason, about 200 characters) stays whole;
+    a whole table or a 400-digit number is cut, saying how long it was."""
+    from scenarios.errors import ScenarioError
+
+    path_and_reason = "/tmp/" + "d" * 150 + "/arm.urdf: joint 'panda_joint1' velocity = 0"
+    assert "panda_joint1" in str(ScenarioError("f.toml", "robot.urdf", path_and_reason, "x"))
+    huge = str(ScenarioError("f.toml", "k", 10**400, "a small number"))
+    assert "(401 characters)" in huge and len(huge) < 400

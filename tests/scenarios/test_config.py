@@ -327,7 +327,7 @@ def test_the_step_maximum_runs_within_the_default_job_limit():
     import time
 
     import solvers
-    from bench.cli.main import build_parser
+    from bench.cli.main import DEFAULT_TIMEOUT
     from scenarios.config import MAX_STEPS
 
     sc = scenarios.load("case_i")
@@ -335,5 +335,5 @@ def test_the_step_maximum_runs_within_the_default_job_limit():
     t0 = time.process_time()
     traj = scenarios.simulate(sc, solvers.make("reference"))
     per_step = (time.process_time() - t0) / len(traj.steps)
-    limit = build_parser().parse_args(["run"]).timeout
+    limit = DEFAULT_TIMEOUT  # --timeout's default, for a suite without its own
     assert MAX_STEPS * per_step <= limit, f"{MAX_STEPS} steps x {per_step * 1e3:.2f} ms"

@@ -234,7 +234,8 @@ def test_profiles_file_covers_every_adapter():
 
 def test_profile_values_follow_the_tolerance():
     """Each numeric setting is the profile's tolerance, or 0 (relative tolerances), or one
-    of the two documented exceptions (ECOS's smallest reltol, HiGHS's regularisation)."""
+    of the documented exceptions (ECOS's smallest reltol, HiGHS's regularisation, the noise
+    profiles' noise bound)."""
     from solvers.profiles import get, solver_settings
 
     for name, by_profile in solver_settings().items():
@@ -247,6 +248,8 @@ def test_profile_values_follow_the_tolerance():
                     assert value == pytest.approx(1e-3 * tol), (name, profile, key)
                 elif key == "reltol" and "ecos" in name:
                     assert value == 1e-14, (name, profile, key)
+                elif key == "noise_level":  # a noise profile's bound, not a tolerance
+                    assert profile.startswith("noise_") and value > 0, (name, profile)
                 else:
                     assert value in (0.0, tol), (name, profile, key, value)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -26,6 +27,7 @@ from bench.results.judge import (
     summarise,
 )
 from bench.report import findings
+from bench.results.reader import Results
 from bench.results.rows import run_row
 from bench.plan.suites import Job
 from scenarios.geometry import Circle, point_segment_distance
@@ -321,11 +323,15 @@ def test_the_report_calls_a_disagreement_a_failed_check():
             }
         )
 
-    ok = findings.closed_loop(SimpleNamespace(runs=runs(0)), "mid", "x")
+    def results(runs: pd.DataFrame) -> Results:
+        empty = pd.DataFrame(columns=["mode", "profile"])
+        return Results(Path("."), {}, empty, empty, empty, runs)
+
+    ok = findings.closed_loop(results(runs(0)), "mid", "x")
     assert ok is not None and "FAILED CHECK" not in ok.text
     assert "judged independently" in ok.text and "b 1" in ok.text  # b's possible one
-    bad = findings.closed_loop(SimpleNamespace(runs=runs(3)), "mid", "x")
+    bad = findings.closed_loop(results(runs(3)), "mid", "x")
     assert bad is not None and "FAILED CHECK" in bad.text and "a 3" in bad.text
     old = runs(0).drop(columns=["possible_collisions", "judge_disagreements"])
-    blind = findings.closed_loop(SimpleNamespace(runs=old), "mid", "x")
+    blind = findings.closed_loop(results(old), "mid", "x")
     assert blind is not None and "not judged" in blind.text
