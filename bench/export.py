@@ -308,7 +308,7 @@ def qpbenchmark_criterion_rates(
     compared), from the stored steps (``steps.parquet`` rows).
 
     The one place the comparison with qpbenchmark reads its rates from. Where the steps
-    carry issue 11a's ``qpb_success`` column (primal residual, dual residual and duality
+    carry the ``qpb_success`` column (primal residual, dual residual and duality
     gap from the returned duals, each within the tolerance) it is used as stored. Until
     then the rate is recomputed from the stored answer ``u``: found (a vector returned),
     primal residual (equality, bound, row violation) within ``tolerance``, and the dual

@@ -66,7 +66,7 @@ SCHEMA: dict[str, dict[str, str]] = {
         "max_acceleration_deg_s2": "list",
     },
     "initial": {"q_deg": "list"},
-    # optional (issue 18, docs/MODEL.md gap 1): the planar arm's kinematic conventions;
+    # optional (docs/MODEL.md gap 1): the planar arm's kinematic conventions;
     # absent, angles are relative and the base is at the origin (every shipped case)
     "kinematics": {"angles": "str", "base_mm": "list"},
     "path": {  # scenarios/paths.py: which keys each kind takes (PATH_KEYS)

@@ -1,5 +1,5 @@
 """The claim check's residuals, compiled: what ``Solver.solve`` holds a library's
-``optimal`` against (issue 10, class 2).
+``optimal`` against.
 
 The same quantities as ``solvers.kkt.residuals`` (max |A u - b|, the bound violation, and
 the stationarity residual in units of u, ``scaled_stationarity``: each variable's

@@ -387,7 +387,7 @@ def inequality_sequence(seed: int = 0, steps: int = 20) -> list[StepQP]:
 
 #: A feasible problem (tight bounds, weights over 1e-2..1e-1 with one at 8e-3) on which
 #: HiGHS 1.16's QP solver cycles for minutes through every front end; OSQP and DAQP solve
-#: it at once (issue 10's reproducer).
+#: it at once (the reproducer of its cycling).
 HIGHS_CYCLING = StepQP(
     G=np.array(
         [

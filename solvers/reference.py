@@ -83,8 +83,8 @@ def _scale(qp: StepQP) -> float:
 
 def _primal_scale(qp: StepQP) -> float:
     """Magnitude of what a residual of ``A u = b``, ``lb <= u <= ub`` (and ``C u <= d``) is
-    made of, uhat excluded: a target of 1e10 must not loosen the feasibility test to 1
-    (issue 10). A candidate far from the box adds its own ``|A| |u|`` (``_solve_states``)."""
+    made of, uhat excluded: a target of 1e10 must not loosen the feasibility test to 1.
+    A candidate far from the box adds its own ``|A| |u|`` (``_solve_states``)."""
     finite = np.concatenate([qp.b, qp.lb[np.isfinite(qp.lb)], qp.ub[np.isfinite(qp.ub)]])
     if qp.d is not None:
         finite = np.concatenate([finite, qp.d])

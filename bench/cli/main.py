@@ -31,7 +31,7 @@ DELEGATED_MAIN = {
     "work-precision": "bench.experiments.work_precision",
     "dask-scaling": "bench.experiments.dask_scaling",
     "export": "bench.export",
-    "fit": "bench.fit.cli",  # issue 18: search the paper's open readings (bench/fit/)
+    "fit": "bench.fit.cli",  # search the paper's open readings (bench/fit/)
     "batch": "bench.experiments.batch",
     "step-profile": "bench.experiments.step_profile",
 }

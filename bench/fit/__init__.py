@@ -1,4 +1,4 @@
-"""Fit the readings the paper leaves open to its reported behaviour (issue 18).
+"""Fit the readings the paper leaves open to its reported behaviour.
 
 ``python -m bench fit --case case_i --space bench/fit/spaces/case_i.toml --out DIR`` draws
 readings (obstacle placement, d_min, the Eq 13 policy, membership functions, dexterity

@@ -17,7 +17,7 @@ from .figures.arm import MM, draw_obstacles, joint_positions, workspace_limits
 from .figures.style import plt
 
 #: most frames one GIF holds: a 16,000-step run once took minutes and grew memory by
-#: about 10 MB/s; beyond it the stride grows (issue 10, class 6)
+#: about 10 MB/s; beyond it the stride grows
 MAX_FRAMES = 160
 
 

@@ -1,5 +1,5 @@
 """Checks a results folder against its ledger: every finished job's parts are there, are
-readable, and hold the rows the ledger recorded (issue 10, class 3).
+readable, and hold the rows the ledger recorded.
 
 ``bench report``, ``bench compare`` and ``bench run --resume`` call ``verify`` before they
 use a folder: report and compare refuse a damaged folder naming what is wrong; resume

@@ -95,7 +95,7 @@ SCHEMAS: dict[str, pa.Schema] = {
             ("stationarity", _f64),
             ("ineq_violation", _f64),
             ("complementarity", _f64),
-            # issue 11: the solver's multipliers (null: none) and qpbenchmark's measures
+            # the solver's multipliers (null: none) and qpbenchmark's measures
             ("dual_residual", _f64),
             ("duality_gap", _f64),
             ("dual_eq", _list),

@@ -1,4 +1,4 @@
-"""One writer per results folder: an exclusive OS-level lock (issue 10, class 5).
+"""One writer per results folder: an exclusive OS-level lock.
 
 ``bench run`` (fresh or ``--resume``) holds ``flock(LOCK_EX)`` on ``<out>/.lock`` for the
 whole run. The kernel releases it when the process dies, however it dies (kill -9

@@ -2,7 +2,7 @@
 
 The networks' multipliers are Lagrange multipliers of the step's QP; these functions only
 re-index and re-sign what the kernels already hold, so that the benchmark can compute
-their dual residual and duality gap like any library's (issue 11). Called where each
+their dual residual and duality gap like any library's. Called where each
 network builds its ``Solution``, after the timed run.
 
 - ``lagrangian`` / ``lagrangian-mdmm``: ``L = f + beta.(A u - b) + gamma.(h + z^2)``, one

@@ -1,4 +1,4 @@
-"""The report's two success criteria side by side (issue 11): this project's and qpbenchmark's.
+"""The report's two success criteria side by side: this project's and qpbenchmark's.
 
 This project's pass test (``bench.results.metrics.passed``) holds a step's answer against the
 exact reference: max |u - u_ref| and the equality, bound and row residuals within the
