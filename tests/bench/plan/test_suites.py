@@ -306,26 +306,28 @@ def test_the_cli_takes_the_suites_timeout_unless_given(tmp_path):
 def test_a_job_set_may_name_scenarios_beyond_the_suites_run_only_without_scenario(
     tmp_path, monkeypatch
 ):
-    """The paper suite's [[also]] runs the fitted cases with the reference alone (the fit
-    section's trajectories); a --scenario selection leaves them out."""
+    """A suite's [[also]] may run scenarios of its own choosing (here: the fitted cases,
+    with the reference alone); a --scenario selection leaves them out, and a name no
+    scenario has is refused when the suite is planned."""
     import scenarios
     from bench.cli import main as cli
+
+    fitted = ("case_i_fit", "case_i_fit_free")
+    paper = suites.SUITES["paper"]
+    extra = suites.JobSet(("reference",), ("mid",), ("replay",), fitted)
+    monkeypatch.setitem(suites.SUITES, "paper", dataclasses.replace(paper, also=(extra,)))
 
     def jobs(*more: str):
         argv = ["run", "--suite", "paper", "--out", str(tmp_path / "o"), *more]
         return cli.plan_from_args(cli.build_parser().parse_args(argv), scenarios).jobs
 
-    fitted = suites.SUITES["paper"].also_scenarios()
-    assert fitted and not set(fitted) & set(suites.SUITES["paper"].scenarios)
-    extra = {(j.scenario, j.solver, j.mode) for j in jobs() if j.scenario in fitted}
-    assert extra == {(n, "reference", "replay") for n in fitted}
+    assert suites.SUITES["paper"].also_scenarios() == list(fitted)
+    added = {(j.scenario, j.solver, j.mode) for j in jobs() if j.scenario in fitted}
+    assert added == {(n, "reference", "replay") for n in fitted}
+    assert {j.scenario for j in jobs()} - set(fitted) == set(paper.scenarios)
     assert not [j for j in jobs("--scenario", "case_i") if j.scenario in fitted]
-    # a name no scenario has in the suite's [[also]]: refused when the suite is planned
-    broken = dataclasses.replace(
-        suites.SUITES["paper"],
-        also=(suites.JobSet(("reference",), ("mid",), ("replay",), ("no_such_case",)),),
-    )
-    monkeypatch.setitem(suites.SUITES, "paper", broken)
+    broken = suites.JobSet(("reference",), ("mid",), ("replay",), ("no_such_case",))
+    monkeypatch.setitem(suites.SUITES, "paper", dataclasses.replace(paper, also=(broken,)))
     with pytest.raises(UsageError, match="no_such_case"):
         jobs()
 
