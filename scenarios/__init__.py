@@ -28,6 +28,7 @@ from .errors import ScenarioError
 from .families import families, load_family
 from .formulation import VARIANTS as FORMULATIONS
 from .generate import Generated, generate, generation
+from .model import ScenarioModel
 from .simulation import simulate as simulate_planar
 from .spatial.config import SpatialScenario
 from .spatial.families import spatial_families
@@ -41,7 +42,7 @@ SIMULATORS: dict[type, Callable[[Any, Solver], Trajectory]] = {
 }
 
 
-def simulate(sc: Any, solver: Solver) -> Trajectory:
+def simulate(sc: ScenarioModel, solver: Solver) -> Trajectory:
     """Run the closed loop of ``sc`` (planar or spatial) with ``solver``.
 
     Parameters
@@ -68,6 +69,7 @@ __all__ = [
     "SIMULATORS",
     "Scenario",
     "ScenarioError",
+    "ScenarioModel",
     "SpatialScenario",
     "StepRecord",
     "content_sha256",

@@ -8,14 +8,14 @@ one place that knows both kinds, so neither kind's module imports the other's.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 from . import config as planar
+from .model import ScenarioModel
 from .spatial import config as spatial
 from .toml_files import parse_toml
 
 
-def load(name_or_path: str | Path) -> Any:
+def load(name_or_path: str | Path) -> ScenarioModel:
     """A shipped scenario by name, or any scenario file by path, validated.
 
     Parameters
@@ -39,7 +39,7 @@ def load(name_or_path: str | Path) -> Any:
     return planar.load(path)
 
 
-def from_text(text: str, source: str | Path = "(text)") -> Any:
+def from_text(text: str, source: str | Path = "(text)") -> ScenarioModel:
     """A scenario of either kind from the text of a scenario file (no ``base``), validated
     like ``load``; ``source`` is what errors and ``Scenario.source`` name as the file."""
     path = Path(source)

@@ -15,7 +15,7 @@ import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, cast
 
 import numpy as np
 
@@ -34,6 +34,7 @@ from .maxima import (
     MAX_STEPS,
     MAX_WAYPOINTS,
 )
+from .model import ScenarioModel
 from .paths import KINDS as PATH_KINDS
 from .paths import ArcPath, LinePath, PolylinePath, sample
 from .paths import Path as DesiredPath
@@ -734,7 +735,7 @@ def weighting_settings(
     ), data
 
 
-def with_formulation(sc: Any, variant: str) -> Any:
+def with_formulation(sc: ScenarioModel, variant: str) -> ScenarioModel:
     """``sc`` (planar or spatial) under formulation ``variant`` (``KIND`` or
     ``KIND+soft``; its constants kept); the name gains ``@variant`` unless the variant is
     the scenario's own."""
@@ -756,4 +757,5 @@ def with_formulation(sc: Any, variant: str) -> Any:
         else:
             table["tracking"] = tracking
         text = to_text(data)
-    return dataclasses.replace(sc, name=name, formulation=form, text=text)
+    # both kinds are frozen dataclasses (the protocol cannot say so)
+    return dataclasses.replace(cast(Any, sc), name=name, formulation=form, text=text)

@@ -175,7 +175,8 @@ class StepQP:
     @property
     def q(self) -> np.ndarray:
         """Linear term of the standard form: -2 G * uhat, shape (n,)."""
-        return -2.0 * self.G * self.uhat
+        q: np.ndarray = -2.0 * self.G * self.uhat
+        return q
 
     def objective(self, u: np.ndarray) -> float:
         """f(u) = sum G (u - uhat)^2, the paper's Eq (5)."""
@@ -188,7 +189,7 @@ class StepQP:
             return 0.0
         return float(max(np.max(self.C @ np.asarray(u, dtype=float) - self.d), 0.0))
 
-    def to_dict(self) -> dict[str, list]:
+    def to_dict(self) -> dict[str, list[Any]]:
         """Plain lists, for storage (parquet / JSON); ``C`` and ``d`` only when given."""
         out = {k: getattr(self, k).tolist() for k in ("G", "uhat", "A", "b", "lb", "ub")}
         if self.C is not None and self.d is not None:
@@ -196,7 +197,7 @@ class StepQP:
         return out
 
     @classmethod
-    def from_dict(cls, d: dict) -> "StepQP":
+    def from_dict(cls, d: dict[str, Any]) -> "StepQP":
         """Inverse of ``to_dict``; A and C may be stored flattened (row-major)."""
         n = len(d["G"])
         A = np.array(d["A"], dtype=float)

@@ -100,7 +100,7 @@ class Duals:
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError(f"Duals is immutable (cannot set {name})")
 
-    def __reduce__(self) -> tuple:
+    def __reduce__(self) -> tuple[Any, ...]:
         return (Duals, (self.eq, self.lower, self.upper, self.rows))
 
     def __repr__(self) -> str:
@@ -146,7 +146,8 @@ class Duals:
         if self._combined:
             return self._data[self._m : self._m + self._n]
         lower, upper = self._lower_upper()
-        return upper - lower
+        combined: np.ndarray = upper - lower
+        return combined
 
     def fits(self, n: int, m: int, p: int) -> bool:
         """True when the shapes are those of a problem with (n, m, p)."""

@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from scenarios import ScenarioError, from_text
-from scenarios.config import DATA_DIR, to_text
+from scenarios import ScenarioError
+from scenarios.config import DATA_DIR, from_text, to_text
 from scenarios.kinematics import PlanarArm, nearest_configuration
 from scenarios.paths import sample
 from scenarios.toml_files import dump_toml, read_toml

@@ -1,9 +1,9 @@
 """The scenario API the benchmark drives: what ``bench`` calls on the ``scenarios`` package.
 
 ``bench run`` takes the package itself by default; tests pass a small double of their own
-(``tests/bench/fakes.py``) with the same calls. Scenarios pass through the benchmark
-unopened (their ``name``, ``source`` and ``text`` read where present), so they stay
-``Any`` here: the scenarios package owns their types.
+(``tests/bench/fakes.py``) with the same calls. A scenario is a
+``scenarios.ScenarioModel`` (the protocol both kinds satisfy: name, source, text, start
+pose, limits, settings, steps); its kind's own fields stay the scenarios package's.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 if TYPE_CHECKING:  # types only: the CLI imports this module before any solver library
-    from scenarios import Trajectory
+    from scenarios import ScenarioModel, Trajectory
     from solvers import Solver
 
 
@@ -23,15 +23,15 @@ class ScenarioAPI(Protocol):
         """The shipped scenarios' names."""
         ...
 
-    def load(self, name_or_path: str | Path) -> Any:
+    def load(self, name_or_path: str | Path) -> ScenarioModel:
         """A scenario by shipped name or by file path, validated (a ValueError if not)."""
         ...
 
-    def simulate(self, sc: Any, solver: Solver) -> Trajectory:
+    def simulate(self, sc: ScenarioModel, solver: Solver) -> Trajectory:
         """The closed loop of ``sc`` driven by ``solver`` (one ``solve`` per step)."""
         ...
 
-    def generate(self, family: Any, seed: int, **overrides: Any) -> Any:
+    def generate(self, family: Any, seed: int, **overrides: Any) -> ScenarioModel:
         """The scenario of ``family`` and ``seed`` (deterministic)."""
         ...
 
@@ -39,6 +39,6 @@ class ScenarioAPI(Protocol):
         """``generate`` with its record (accepted candidate, rejections by rule)."""
         ...
 
-    def with_formulation(self, sc: Any, variant: str) -> Any:
+    def with_formulation(self, sc: ScenarioModel, variant: str) -> ScenarioModel:
         """``sc`` under formulation ``variant`` (``KIND`` or ``KIND+soft``)."""
         ...

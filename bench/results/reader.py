@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Literal, get_args
+from typing import Any, Literal, cast, get_args
 
 import numpy as np
 import pandas as pd
@@ -233,7 +233,8 @@ def _load_copy(copy: Path, name: str) -> Any:
     from scenarios.config import to_text
 
     sc = scenarios.from_text(to_text(data), copy)
-    return dataclasses.replace(sc, name=name, text=text)
+    # both kinds are frozen dataclasses (the protocol cannot say so)
+    return dataclasses.replace(cast(Any, sc), name=name, text=text)
 
 
 def read_results(path: Path | str) -> Results:
