@@ -185,6 +185,9 @@ class _Writer:
         if profile in self._headline:
             return self._headline[profile]
         st = self.res.replay(profile)
+        if st.empty:  # a profile only closed loops ran (the literature's noise runs)
+            self._headline[profile] = []
+            return []
         summ = metrics.summarise_steps(pooled(st))
         score = dict(zip(summ["solver"], summ["sgm_call_ratio"].astype(float)))
         self._headline[profile] = self.groups.headline(score)

@@ -332,3 +332,13 @@ def test_the_noise_table_renders_on_a_tiny_run(tmp_path):
         ("dual-neural-network", "noise_constant"),
     ]
     assert noise.rows[1][2] == "constant 0.001 (seed 0)"
+    # a profile that ran closed loops only (the suite's noise runs beside replayed mid):
+    # the headline figures draw none of its solvers rather than fail
+    from bench.report import build, groups
+    from bench.results import claims
+
+    writer = build._Writer(
+        read_results(out), tmp_path / "rep", groups.load_groups(), gif_stride=40,
+        pose_every=16, animate=False, claims_file=claims.CLAIMS_FILE, wp=None, wp_source=None,
+    )  # fmt: skip
+    assert writer.headline_names("noise_constant") == []
