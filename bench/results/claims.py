@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from bench.errors import DataFileError
-from bench.results.claims_file import read_claims
+from bench.results.claims_file import check_param_keys, read_claims
 
 CLAIMS_FILE = Path(__file__).with_name("claims.toml")
 #: each kind's parameters: (required, optional); anything else in an entry is refused
@@ -64,13 +64,7 @@ class Verdict:
 def _check_params(path: Path, i: int, cid: str, kind: str, params: dict[str, Any]) -> None:
     required, optional = PARAMS[kind]
     where = f"{path}: claim[{i}] ({cid})"
-    for key in sorted(required - set(params)):
-        raise DataFileError(f"{where}: kind {kind!r} needs {key!r}")
-    for key in sorted(set(params) - required - optional):
-        raise DataFileError(
-            f"{where}: {key} = {params[key]!r} is not a key of kind {kind!r} "
-            f"(keys: {', '.join(sorted(required | optional))})"
-        )
+    check_param_keys(where, kind, params, required, optional)
     for key in ("links",):
         v = params.get(key)
         if v is not None and not (
