@@ -191,15 +191,15 @@ def conclusion(rows: list[dict[str, Any]]) -> str:
                 f"the fixed cost alone ({1e6 * r['a']:.2f} us, dispatch "
                 f"{1e6 * r['dispatch']:.2f} us of it) exceeds the goal"
             )
-        if step_part > 0.5 * (r["time"] - goal):
+        if step_part > r["a"]:  # of the kernel's time, the steps outweigh the fixed cost
             what.append(
-                f"the steps ({r['steps']:.0f} x {1e6 * r['b']:.2f} us) are the "
-                "larger share: fewer steps (a better first step size or warm "
-                "start) or a cheaper step"
+                f"the steps ({r['steps']:.0f} x {1e6 * r['b']:.2f} us) outweigh the fixed "
+                "cost: fewer steps (a better first step size or warm start) or a cheaper step"
             )
         else:
             what.append(
-                "the fixed cost is the larger share: set-up, M's factor and the warm-start re-fit"
+                f"the fixed cost outweighs the steps ({r['steps']:.0f} x "
+                f"{1e6 * r['b']:.2f} us): set-up, M's factor and the warm-start re-fit"
             )
         lines.append(
             f"- {r['case']} {r['mode']}: {r['ratio']:.1f}x, goal "
