@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import atexit
 import functools
+import math
 import shutil
 import subprocess
 import sys
@@ -20,6 +21,30 @@ import solvers
 from bench.results import storage
 
 REPO = Path(__file__).resolve().parents[2]
+
+#: a steps-table row of one trivial passing solve: every column of the schema (times 1 us,
+#: residuals 0, no duals); ``step_row`` replaces what a test sets
+_STEP = {
+    "scenario": "s", "solver": "a", "profile": "mid", "mode": "replay", "step": 0,
+    "repeat": 0, "status": "optimal", "setup_time": 0.0, "solve_time": 1e-6,
+    "call_time": 1e-6, "native_time": 1e-6, "iterations": 1.0, "u": [0.0], "err_u": 0.0,
+    "obj_gap": 0.0, "eq_residual": 0.0, "bound_violation": 0.0, "stationarity": 0.0,
+    "ineq_violation": 0.0, "complementarity": 0.0, "dual_residual": math.nan,
+    "duality_gap": math.nan, "dual_eq": None, "dual_lower": None, "dual_upper": None,
+    "dual_rows": None, "qpb_success": None, "passed": True, "fallback": False,
+    "network_time": math.nan, "raw_status": "", "info_times": "{}",
+}  # fmt: skip
+
+
+def step_row(**fields: object) -> dict[str, object]:
+    """One steps-table row for a hand-built results folder: ``_STEP`` with ``fields``
+    replacing its values (a time given as ``t`` sets solve, call and native time)."""
+    if "t" in fields:
+        t = fields.pop("t")
+        fields = {"solve_time": t, "call_time": t, "native_time": t, **fields}
+    unknown = sorted(set(fields) - set(_STEP))
+    assert not unknown, f"not columns of the steps table: {unknown}"
+    return {**_STEP, **fields}
 PREFERRED = ("reference", "osqp", "qpsolvers-daqp")
 
 

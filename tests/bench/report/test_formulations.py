@@ -3,8 +3,6 @@ kinds, two solvers, figures computed by hand."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -18,6 +16,7 @@ from bench.results.reader import read_results
 from bench.results.rows import job_row, problem_rows, run_row
 from bench.run.worker import QPSequence
 from solvers import StepQP
+from tests.bench.report_runs import step_row
 
 DT = 0.1  # s
 KINDS = {"s": "fuzzy_weighting", "s@velocity_damper": "velocity_damper"}
@@ -34,40 +33,14 @@ CASES = {
 def _steps(scenario: str, solver: str, mode: str, times) -> pd.DataFrame:
     return pd.DataFrame(
         [
-            {
-                "scenario": scenario,
-                "solver": solver,
-                "profile": "mid",
-                "mode": mode,
-                "step": k,
-                "repeat": 0,
-                "status": "optimal",
-                "setup_time": 0.0,
-                "solve_time": t,
-                "call_time": t,
-                "native_time": t,
-                "iterations": 1.0,
-                "u": [0.0],
-                "err_u": 0.0,
-                "obj_gap": 0.0,
-                "eq_residual": 0.0,
-                "bound_violation": 0.0,
-                "stationarity": 0.0,
-                "ineq_violation": 0.0,
-                "complementarity": 0.0,
-                "dual_residual": math.nan,
-                "duality_gap": math.nan,
-                "dual_eq": None,
-                "dual_lower": None,
-                "dual_upper": None,
-                "dual_rows": None,
-                "qpb_success": None,
-                "passed": solver == "a" or k > 0,  # b fails its first step
-                "fallback": False,
-                "network_time": math.nan,
-                "raw_status": "",
-                "info_times": "{}",
-            }
+            step_row(
+                scenario=scenario,
+                solver=solver,
+                mode=mode,
+                step=k,
+                t=t,
+                passed=solver == "a" or k > 0,  # b fails its first step
+            )
             for k, t in enumerate(times)
         ]
     )

@@ -4,8 +4,6 @@ figures worked out by hand."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -20,6 +18,7 @@ from bench.results.reader import read_results
 from bench.results.rows import job_row, problem_rows, run_row
 from bench.run.worker import QPSequence
 from solvers import StepQP
+from tests.bench.report_runs import step_row
 
 SOFT = "velocity_damper+soft"
 #: scenario -> its formulation (meta.json); "gen-s0" has no kept file and is not shipped
@@ -46,40 +45,16 @@ CASES = {
 def _steps(scenario: str, solver: str, infeasible: int, t: float) -> pd.DataFrame:
     return pd.DataFrame(
         [
-            {
-                "scenario": scenario,
-                "solver": solver,
-                "profile": "mid",
-                "mode": "closed_loop",
-                "step": k,
-                "repeat": 0,
-                "status": "infeasible" if k < infeasible else "optimal",
-                "setup_time": 0.0,
-                "solve_time": t,
-                "call_time": t,
-                "native_time": t,
-                "iterations": 1.0,
-                "u": [0.0],
-                "err_u": 0.0,
-                "obj_gap": 0.0,
-                "eq_residual": 0.0,
-                "bound_violation": 0.0,
-                "stationarity": 0.0,
-                "ineq_violation": 0.0,
-                "complementarity": 0.0,
-                "dual_residual": math.nan,
-                "duality_gap": math.nan,
-                "dual_eq": None,
-                "dual_lower": None,
-                "dual_upper": None,
-                "dual_rows": None,
-                "qpb_success": None,
-                "passed": k >= infeasible,
-                "fallback": k < infeasible,
-                "network_time": math.nan,
-                "raw_status": "",
-                "info_times": "{}",
-            }
+            step_row(
+                scenario=scenario,
+                solver=solver,
+                mode="closed_loop",
+                step=k,
+                status="infeasible" if k < infeasible else "optimal",
+                t=t,
+                passed=k >= infeasible,
+                fallback=k < infeasible,
+            )
             for k in range(3)
         ]
     )

@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bench.results import storage
+from tests.bench.report_runs import step_row
 
 
 def _job_row(job_id="s/a/mid/replay", outcome="done"):
@@ -49,40 +50,7 @@ def test_ledger_roundtrip_replaces_not_duplicates(tmp_path):
 def test_parts_are_atomic_and_read_back_as_one_table(tmp_path):
     steps = pd.DataFrame(
         [
-            {
-                "scenario": "s",
-                "solver": "a",
-                "profile": "mid",
-                "mode": "replay",
-                "step": k,
-                "repeat": 0,
-                "status": "optimal",
-                "setup_time": 0.0,
-                "solve_time": 1e-6,
-                "call_time": 1e-6,
-                "native_time": 1e-6,
-                "iterations": math.nan,
-                "u": [0.1, 0.2],
-                "err_u": 0.0,
-                "obj_gap": 0.0,
-                "eq_residual": 0.0,
-                "bound_violation": 0.0,
-                "stationarity": 0.0,
-                "ineq_violation": 0.0,
-                "complementarity": 0.0,
-                "dual_residual": math.nan,
-                "duality_gap": math.nan,
-                "dual_eq": None,
-                "dual_lower": None,
-                "dual_upper": None,
-                "dual_rows": None,
-                "qpb_success": None,
-                "passed": True,
-                "fallback": False,
-                "network_time": math.nan,
-                "raw_status": "solved",
-                "info_times": "{}",
-            }
+            step_row(step=k, iterations=math.nan, u=[0.1, 0.2], raw_status="solved")
             for k in range(3)
         ]
     )
